@@ -1,0 +1,168 @@
+"""The sim bridge: the simulated world as its own Zenoh node, like a camera-and-detector node.
+
+At 10 Hz wall clock it publishes, for every robot, that robot's FrameMsg on
+``swarm/<fleet>/sim/<robot>/frame`` and the frame's TruthMsg on ``swarm/<fleet>/sim/truth``
+(truth first, so that a scorer has it before any robot decides). A user's own detector
+replaces it by publishing the same messages.
+
+The world runs ``lookahead`` frames ahead of what is published so that each TruthMsg can carry
+the labels of the next frames (``future``), which scoring a forecast needs; the published
+stream itself is strictly causal (frame k's observations only).
+
+This module imports codec and swarm, never peer. Its FrameObservation -> FrameMsg conversion
+is its own small function; the peer's inverse lives in peer/frames.py; tests check that the
+two round-trip.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from codec import FrameMsg, TruthHuman, TruthMsg, alive_sub, encode, frame_key, truth_key
+from swarm.observation import FrameObservation
+
+log = logging.getLogger("sim_bridge")
+
+DEFAULT_LOOKAHEAD = 10
+
+
+def frame_msg(obs: FrameObservation, ts: float | None = None) -> FrameMsg:
+    """The wire message of one robot's observation (``ts``: publication time, unix s)."""
+    return FrameMsg(
+        robot=obs.robot,
+        frame=int(obs.frame),
+        ts=time.time() if ts is None else float(ts),
+        t=float(obs.t_s),
+        pose=np.asarray(obs.pose, dtype=np.float32),
+        cam=obs.camera.as_array(),
+        cls=np.asarray(obs.classes, dtype=np.int64),
+        box=np.asarray(obs.boxes_px, dtype=np.float32).reshape(-1, 4),
+        conf=np.clip(np.asarray(obs.confs, dtype=np.float32), 0.0, 1.0),
+        track=np.asarray(obs.tracks, dtype=np.int64),
+        color=np.clip(np.asarray(obs.colors, dtype=np.float32).reshape(-1, 3), 0.0, 1.0),
+        kp={int(h): np.asarray(k, dtype=np.float32) for h, k in obs.keypoints.items()},
+        vis=float(np.clip(obs.visibility, 0.0, 1.0)),
+    )
+
+
+def truth_msg(frame: int, humans: list, future: dict[int, list[int]] | None = None,
+              ts: float | None = None) -> TruthMsg:
+    """Ground truth of one frame from the world's HumanState list."""
+    future = future or {}
+    return TruthMsg(
+        frame=int(frame),
+        ts=time.time() if ts is None else float(ts),
+        humans=tuple(
+            TruthHuman(human=int(h.id), pos=np.asarray(h.xy, dtype=np.float32)[:2],
+                       label=int(h.label),
+                       future=np.asarray(future.get(int(h.id), []), dtype=np.int64))
+            for h in humans),
+    )
+
+
+@dataclass
+class BridgeConfig:
+    fleet: str = "default"
+    scenario: int = 3
+    robots: int = 4
+    humans: int = 1
+    seconds: float = 60.0
+    seed: int = 0
+    rate_hz: float = 10.0
+    lookahead: int = DEFAULT_LOOKAHEAD
+    layout: str = "default"
+    # Wait (at most wait_s) for this many robot liveliness tokens before the first frame.
+    wait_robots: int = 0
+    wait_s: float = 30.0
+
+    def __post_init__(self) -> None:
+        if self.rate_hz <= 0 or self.seconds <= 0:
+            raise ValueError("rate_hz and seconds must be positive")
+        if self.lookahead < 0:
+            raise ValueError("lookahead must be >= 0")
+
+
+class FrameSource:
+    """The world stepped ahead by ``lookahead`` frames: yields (frame, obs list, humans,
+    future labels per human) in order."""
+
+    def __init__(self, world, seed: int, lookahead: int) -> None:
+        self.world = world
+        self.lookahead = lookahead
+        self.buf: deque = deque()
+        self.buf.append(world.reset(seed=seed))
+        for _ in range(lookahead):
+            self.buf.append(world.step())
+
+    def next(self):
+        wf = self.buf.popleft()
+        self.buf.append(self.world.step())
+        future: dict[int, list[int]] = {}
+        for nxt in self.buf:
+            for h in nxt.humans:
+                future.setdefault(int(h.id), []).append(int(h.label))
+        return wf, {h: v[: self.lookahead] for h, v in future.items()}
+
+
+def wait_for_robots(session, fleet: str, n: int, timeout_s: float,
+                    stop: threading.Event | None = None) -> list[str]:
+    """Poll the liveliness tokens until ``n`` robots are alive (or the timeout passes)."""
+    deadline = time.monotonic() + timeout_s
+    alive: list[str] = []
+    while True:
+        alive = sorted({str(r.ok.key_expr).rsplit("/", 1)[-1]
+                        for r in session.liveliness().get(alive_sub(fleet), timeout=1.0)
+                        if r.ok is not None})
+        if len(alive) >= n or time.monotonic() >= deadline or (stop and stop.is_set()):
+            return alive
+        if stop is not None:
+            stop.wait(0.2)
+        else:
+            time.sleep(0.2)
+
+
+def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
+               on_frame: Callable[[int], None] | None = None) -> int:
+    """Publish ``cfg.seconds`` of the world at ``cfg.rate_hz``; returns the frames published."""
+    from sim_bridge.world import World
+
+    stop = stop or threading.Event()
+    world = World(scenario=cfg.scenario, num_robots=cfg.robots, num_humans=cfg.humans,
+                  layout=cfg.layout)
+    source = FrameSource(world, cfg.seed, cfg.lookahead)
+    # express: each frame leaves at once instead of waiting to be batched with others.
+    pubs = {r: session.declare_publisher(frame_key(cfg.fleet, r), express=True)
+            for r in world.robot_ids}
+    truth_pub = session.declare_publisher(truth_key(cfg.fleet), express=True)
+    if cfg.wait_robots > 0:
+        alive = wait_for_robots(session, cfg.fleet, cfg.wait_robots, cfg.wait_s, stop)
+        log.info("sim: %d robots alive %s", len(alive), alive)
+    n_frames = round(cfg.seconds * cfg.rate_hz)
+    period = 1.0 / cfg.rate_hz
+    t0 = time.monotonic()
+    published = 0
+    for k in range(n_frames):
+        if stop.is_set():
+            break
+        # Wall-clock pacing on an absolute schedule: no drift when a step runs long.
+        delay = t0 + k * period - time.monotonic()
+        if delay > 0 and stop.wait(delay):
+            break
+        wf, future = source.next()
+        now = time.time()
+        truth_pub.put(encode(truth_msg(wf.frame, wf.humans, future, ts=now)))
+        for obs in wf.observations:
+            pubs[obs.robot].put(encode(frame_msg(obs, ts=now)))
+        published += 1
+        if on_frame is not None:
+            on_frame(wf.frame)
+    for p in [*pubs.values(), truth_pub]:
+        p.undeclare()
+    return published

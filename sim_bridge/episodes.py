@@ -1,0 +1,98 @@
+"""Run the world for whole episodes and record them in the on-disk episode format."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim_bridge.detector import DetectorConfig
+from sim_bridge.world import FPS, World, WorldFrame
+from swarm.classes import NUM_KEYPOINTS
+from swarm.data.episode import Episode
+
+GENERATOR_VERSION = "sim_bridge-1"
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    scenario: int = 3
+    robots: int = 4
+    humans: int = 1
+    seconds: float = 60.0
+    layout: str = "default"
+    # Image-quality knob of the detector (1 = clean); the noise study lowers it.
+    quality: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.seconds <= 0:
+            raise ValueError("seconds must be positive")
+
+    def world(self) -> World:
+        return World(self.scenario, self.robots, self.humans, self.layout,
+                     DetectorConfig(quality=self.quality))
+
+
+def episode_seeds(seed: int, episodes: int) -> list[int]:
+    """Independent per-episode seeds derived from one seed (same list whatever the workers)."""
+    return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(episodes)]
+
+
+def record_episode(world: World, seed: int, seconds: float) -> Episode:
+    """Reset the world with ``seed`` and record ``seconds`` of frames."""
+    frames = [world.reset(seed=seed)]
+    for _ in range(round(seconds * FPS) - 1):
+        frames.append(world.step())
+    return frames_to_episode(world, frames, seed)
+
+
+def frames_to_episode(world: World, frames: list[WorldFrame], seed: int) -> Episode:
+    R, T, H = world.num_robots, len(frames), world.num_humans
+    human_ids = [h.id for h in frames[0].humans]
+    pose = np.zeros((R, T, 3), np.float32)
+    vis = np.zeros((R, T), np.float32)
+    kp = np.zeros((R, T, H, NUM_KEYPOINTS, 3), np.float32)
+    kp_seen = np.zeros((R, T, H), bool)
+    det_rf, det_cls, det_box, det_conf, det_track, det_color = [], [], [], [], [], []
+    for r in range(R):
+        for f, wf in enumerate(frames):
+            o = wf.observations[r]
+            pose[r, f] = o.pose
+            vis[r, f] = o.visibility
+            m = len(o.classes)
+            det_rf.append(np.tile([r, f], (m, 1)))
+            det_cls.append(o.classes)
+            det_box.append(o.boxes_px)
+            det_conf.append(o.confs)
+            det_track.append(o.tracks)
+            det_color.append(o.colors)
+            for hi, hid in enumerate(human_ids):
+                if hid in o.keypoints:
+                    kp[r, f, hi] = o.keypoints[hid]
+                    kp_seen[r, f, hi] = True
+    truth_pos = np.array([[h.xy for h in wf.humans] for wf in frames], np.float32)
+    truth_label = np.array([[h.label for h in wf.humans] for wf in frames], np.int8)
+    truth_walk = np.array([[h.walking for h in wf.humans] for wf in frames], bool)
+    layout = world.layout
+    meta = {
+        "generator": GENERATOR_VERSION, "scenario": world.cfg.scenario, "layout": layout.name,
+        "seed": int(seed), "fps": FPS, "seconds": T / FPS,
+        "robots": world.robot_ids, "humans": human_ids,
+        "human_colors": [h.color_name for h in world.humans],
+        "stations": layout.station_spots().round(3).tolist(),
+        "floor_m": list(layout.floor_m), "quality": world.detector_cfg.quality,
+        "robots_move": world.cfg.robots_move,
+    }
+    cat = np.concatenate
+    return Episode(
+        meta=meta, pose=pose,
+        camera=np.stack([r.camera.as_array() for r in world.robots]).astype(np.float32),
+        visibility=vis,
+        det_rf=cat(det_rf).astype(np.int32).reshape(-1, 2),
+        det_cls=cat(det_cls).astype(np.int16),
+        det_box=cat(det_box).astype(np.float32).reshape(-1, 4),
+        det_conf=cat(det_conf).astype(np.float32),
+        det_track=cat(det_track).astype(np.int16),
+        det_color=cat(det_color).astype(np.float32).reshape(-1, 3),
+        kp=kp, kp_seen=kp_seen, truth_pos=truth_pos, truth_label=truth_label,
+        truth_walking=truth_walk)

@@ -1,0 +1,60 @@
+"""The ``swarm`` command: one subcommand per module in this package, registered below.
+
+Each subcommand module exposes ``register(subparsers)`` which adds its parser and sets
+``func`` to a callable taking the parsed namespace and returning an exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+# Subcommand name -> module in swarm_cli. Imported lazily so that `swarm dataset` does not pay
+# for Zenoh and `swarm peer` does not pay for the simulator.
+SUBCOMMANDS: dict[str, str] = {
+    "dataset": "swarm_cli.cmd_dataset",
+    "train": "swarm_cli.cmd_train",
+    "eval": "swarm_cli.cmd_eval",
+    "bench": "swarm_cli.cmd_bench",
+    "peer": "swarm_cli.cmd_peer",
+    "sim": "swarm_cli.cmd_sim",
+    "demo": "swarm_cli.cmd_demo",
+    "watch": "swarm_cli.cmd_watch",
+}
+
+
+def build_parser(argv: list[str]) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="swarm", description="Decentralized multi-robot shared perception on Zenoh.")
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    # Only import the module of the chosen subcommand; list the others by name for --help.
+    chosen = next((a for a in argv if a in SUBCOMMANDS), None)
+    for name, module in SUBCOMMANDS.items():
+        if chosen in (None, name):
+            try:
+                importlib.import_module(module).register(sub)
+            except ModuleNotFoundError as exc:
+                if exc.name != module:
+                    raise
+                sub.add_parser(name, help="(not available in this build)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser(argv).parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+    )
+    if not hasattr(args, "func"):
+        print(f"swarm {args.command}: not available in this build", file=sys.stderr)
+        return 2
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
