@@ -1,0 +1,229 @@
+"""FrameMsg: one camera frame's detections, keypoints, pose and camera for one robot.
+
+Key: swarm/<fleet>/sim/<robot>/frame. Detections are struct-of-arrays over M rows, M given
+by `cls`; `kp` maps a human id to its 17 COCO keypoints (x_px, y_px, conf).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from codec.base import WireMessage
+from codec.check import F32, I64, check_f32, check_float, check_i64, check_int, check_unit, is_int
+from codec.constants import (
+    BOX_DIMS,
+    CAMERA_DIMS,
+    COLOR_DIMS,
+    KEYPOINT_DIMS,
+    MAX_CLASS_ID,
+    MAX_DETECTIONS,
+    MAX_HUMAN_ID,
+    MAX_KEYPOINT_SETS,
+    NO_TRACK,
+    NUM_KEYPOINTS,
+    POSE_DIMS,
+    SCHEMA_VERSION,
+)
+from codec.errors import fail
+from codec.wire import (
+    as_map,
+    decode_with,
+    expect_keys,
+    f32_bin,
+    get_array,
+    get_f32,
+    get_float,
+    get_int,
+    get_int_array,
+    get_str,
+    open_message,
+)
+
+_KEYS = (
+    "v",
+    "robot",
+    "frame",
+    "ts",
+    "t",
+    "pose",
+    "cam",
+    "cls",
+    "box",
+    "conf",
+    "track",
+    "color",
+    "kp",
+    "vis",
+)
+_KP_KEYS = ("human", "kp")
+_KP_SHAPE = (NUM_KEYPOINTS, KEYPOINT_DIMS)
+# cam = fx, fy, cx, cy, width_px, height_px, mount_height_m, range_m
+_CAM_NAMES = ("fx", "fy", "cx", "cy", "width_px", "height_px", "mount_height_m", "range_m")
+
+
+def _no_ints() -> I64:
+    return np.zeros(0, dtype=np.int64)
+
+
+def _no_floats() -> F32:
+    return np.zeros(0, dtype=np.float32)
+
+
+def _no_boxes() -> F32:
+    return np.zeros((0, BOX_DIMS), dtype=np.float32)
+
+
+def _no_colors() -> F32:
+    return np.zeros((0, COLOR_DIMS), dtype=np.float32)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class FrameMsg(WireMessage):
+    """What `robot`'s camera and detector saw at `frame` (sensor time `t` s).
+
+    pose (3,) x_m, y_m, yaw_rad; cam (8,) fx, fy, cx, cy, width_px, height_px,
+    mount_height_m, range_m; cls (M,) int64 class ids 0..255; box (M, 4) x1, y1, x2, y2 px;
+    conf (M,) in [0, 1]; track (M,) int64, -1 for objects, global human id for persons;
+    color (M, 3) mean RGB in [0, 1]; kp {human id: (17, 3) x_px, y_px, conf};
+    vis: visibility ratio in [0, 1].
+    """
+
+    KIND: ClassVar[str] = "frame"
+
+    robot: str
+    frame: int
+    ts: float
+    t: float
+    pose: F32
+    cam: F32
+    cls: I64 = field(default_factory=_no_ints)
+    box: F32 = field(default_factory=_no_boxes)
+    conf: F32 = field(default_factory=_no_floats)
+    track: I64 = field(default_factory=_no_ints)
+    color: F32 = field(default_factory=_no_colors)
+    kp: dict[int, F32] = field(default_factory=dict)
+    vis: float = 0.0
+    v: int = field(default=SCHEMA_VERSION, kw_only=True)
+
+    def __post_init__(self) -> None:
+        self._check_header()
+        self._set("t", check_float(self.t, "frame.t", 0.0))
+        self._set("pose", check_f32(self.pose, "frame.pose", (POSE_DIMS,)))
+        self._set("cam", _check_camera(self.cam))
+        cls = check_i64(self.cls, "frame.cls", 0, MAX_CLASS_ID, max_len=MAX_DETECTIONS)
+        m = len(cls)
+        self._set("cls", cls)
+        self._set("box", _check_boxes(self.box, m))
+        self._set("conf", check_f32(self.conf, "frame.conf", (m,), 0.0, 1.0))
+        self._set("track", check_i64(self.track, "frame.track", NO_TRACK, MAX_HUMAN_ID, length=m))
+        self._set("color", check_f32(self.color, "frame.color", (m, COLOR_DIMS), 0.0, 1.0))
+        self._set("kp", _check_keypoints(self.kp))
+        self._set("vis", check_unit(self.vis, "frame.vis"))
+
+    @property
+    def num_detections(self) -> int:
+        """M, the number of detections."""
+        return len(self.cls)
+
+    def to_wire(self) -> dict[str, Any]:
+        return {
+            **self.header(),
+            "t": self.t,
+            "pose": f32_bin(self.pose),
+            "cam": f32_bin(self.cam),
+            "cls": self.cls.tolist(),
+            "box": f32_bin(self.box),
+            "conf": f32_bin(self.conf),
+            "track": self.track.tolist(),
+            "color": f32_bin(self.color),
+            "kp": [{"human": h, "kp": f32_bin(self.kp[h])} for h in sorted(self.kp)],
+            "vis": self.vis,
+        }
+
+
+def _check_camera(value: object) -> F32:
+    cam = check_f32(value, "frame.cam", (CAMERA_DIMS,))
+    c = dict(zip(_CAM_NAMES, cam.tolist(), strict=True))
+    for name in ("fx", "fy", "width_px", "height_px", "range_m"):
+        if not c[name] > 0:
+            raise fail("range", f"frame.cam.{name}", f"expected > 0, got {c[name]}")
+    for name in ("width_px", "height_px"):
+        if not float(c[name]).is_integer():
+            raise fail("range", f"frame.cam.{name}", f"expected a whole number, got {c[name]}")
+    if c["mount_height_m"] < 0:
+        raise fail("range", "frame.cam.mount_height_m", f"expected >= 0, got {c['mount_height_m']}")
+    return cam
+
+
+def _check_boxes(value: object, m: int) -> F32:
+    box = check_f32(value, "frame.box", (m, BOX_DIMS))
+    bad = (box[:, 0] > box[:, 2]) | (box[:, 1] > box[:, 3])
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise fail("range", f"frame.box[{i}]", f"expected x1 <= x2 and y1 <= y2, got {box[i]}")
+    return box
+
+
+def _check_keypoints(value: object) -> dict[int, F32]:
+    if not isinstance(value, dict):
+        raise fail("schema", "frame.kp", f"expected dict, got {type(value).__name__}")
+    if len(value) > MAX_KEYPOINT_SETS:
+        raise fail(
+            "size", "frame.kp", f"expected at most {MAX_KEYPOINT_SETS} sets, got {len(value)}"
+        )
+    out: dict[int, F32] = {}
+    for human, kp in value.items():
+        if not is_int(human):
+            raise fail("schema", "frame.kp", f"expected int human ids, got {type(human).__name__}")
+        h = check_int(human, "frame.kp.human", 0, MAX_HUMAN_ID)
+        arr = check_f32(kp, f"frame.kp[{h}]", _KP_SHAPE)
+        conf = arr[:, 2]
+        if ((conf < 0) | (conf > 1)).any():
+            j = int(np.argmax((conf < 0) | (conf > 1)))
+            raise fail("range", f"frame.kp[{h}]", f"expected conf in [0, 1], got {conf[j]} at {j}")
+        out[h] = arr
+    return out
+
+
+def _keypoints_from_wire(items: list[Any]) -> dict[int, F32]:
+    out: dict[int, F32] = {}
+    for i, item in enumerate(items):
+        where = f"frame.kp[{i}]"
+        m = as_map(item, where)
+        expect_keys(m, where, _KP_KEYS)
+        human = get_int(m, "human", where)
+        if human in out:
+            raise fail("range", f"{where}.human", f"expected distinct human ids, got {human} twice")
+        out[human] = get_f32(m, "kp", where, _KP_SHAPE)
+    return out
+
+
+def _from_map(m: dict[Any, Any]) -> FrameMsg:
+    w = "frame"
+    open_message(m, w, _KEYS)
+    cls = get_int_array(m, "cls", w, MAX_DETECTIONS)
+    n = len(cls)
+    return FrameMsg(
+        robot=get_str(m, "robot", w),
+        frame=get_int(m, "frame", w),
+        ts=get_float(m, "ts", w),
+        t=get_float(m, "t", w),
+        pose=get_f32(m, "pose", w, (POSE_DIMS,)),
+        cam=get_f32(m, "cam", w, (CAMERA_DIMS,)),
+        cls=cls,
+        box=get_f32(m, "box", w, (n, BOX_DIMS)),
+        conf=get_f32(m, "conf", w, (n,)),
+        track=get_int_array(m, "track", w, MAX_DETECTIONS),
+        color=get_f32(m, "color", w, (n, COLOR_DIMS)),
+        kp=_keypoints_from_wire(get_array(m, "kp", w, MAX_KEYPOINT_SETS)),
+        vis=get_float(m, "vis", w),
+        v=m["v"],
+    )
+
+
+def decode_frame(payload: bytes) -> FrameMsg:
+    """Decode and validate a frame payload; raises CodecError on anything wrong."""
+    return decode_with("frame", payload, _from_map)

@@ -1,0 +1,146 @@
+"""TruthMsg: the simulator's ground truth for one frame (for scoring only).
+
+Key: swarm/<fleet>/sim/truth. `robot` is always "sim".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from codec.base import WireMessage, WireValue
+from codec.check import F32, I64, check_f32, check_i64, check_int
+from codec.constants import (
+    MAX_FUTURE,
+    MAX_HUMAN_ID,
+    MAX_TRUTH_HUMANS,
+    NUM_ACTIONS,
+    POS_DIMS,
+    SCHEMA_VERSION,
+    TRUTH_ROBOT,
+)
+from codec.errors import CodecError, fail
+from codec.wire import (
+    as_map,
+    decode_with,
+    expect_keys,
+    f32_bin,
+    get_array,
+    get_f32,
+    get_float,
+    get_int,
+    get_int_array,
+    get_str,
+    open_message,
+)
+
+_KEYS = ("v", "robot", "frame", "ts", "humans")
+_HUMAN_KEYS = ("human", "pos", "label", "future")
+_HUMAN_WHERE = "truth.human"
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TruthHuman(WireValue):
+    """One human's true floor position `pos` (x_m, y_m), current action `label` (0..3) and
+    the labels of the next frames `future` (int64, length 0..MAX_FUTURE)."""
+
+    human: int
+    pos: F32
+    label: int
+    future: I64 = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    def __post_init__(self) -> None:
+        w = _HUMAN_WHERE
+        self._set("human", check_int(self.human, f"{w}.human", 0, MAX_HUMAN_ID))
+        self._set("pos", check_f32(self.pos, f"{w}.pos", (POS_DIMS,)))
+        self._set("label", check_int(self.label, f"{w}.label", 0, NUM_ACTIONS - 1))
+        future = check_i64(self.future, f"{w}.future", 0, NUM_ACTIONS - 1, max_len=MAX_FUTURE)
+        self._set("future", future)
+
+    def to_wire(self) -> dict[str, Any]:
+        return {
+            "human": self.human,
+            "pos": f32_bin(self.pos),
+            "label": self.label,
+            "future": self.future.tolist(),
+        }
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TruthMsg(WireMessage):
+    """Ground truth of every human in the scene at `frame` (distinct human ids)."""
+
+    KIND: ClassVar[str] = "truth"
+
+    frame: int
+    ts: float
+    humans: tuple[TruthHuman, ...] = ()
+    robot: str = field(default=TRUTH_ROBOT, kw_only=True)
+    v: int = field(default=SCHEMA_VERSION, kw_only=True)
+
+    def __post_init__(self) -> None:
+        self._check_header()
+        if self.robot != TRUTH_ROBOT:
+            raise fail("range", "truth.robot", f"expected {TRUTH_ROBOT!r}, got {self.robot!r}")
+        if not isinstance(self.humans, list | tuple):
+            raise fail(
+                "schema",
+                "truth.humans",
+                f"expected a sequence of TruthHuman, got {type(self.humans).__name__}",
+            )
+        if len(self.humans) > MAX_TRUTH_HUMANS:
+            raise fail(
+                "size",
+                "truth.humans",
+                f"expected at most {MAX_TRUTH_HUMANS} humans, got {len(self.humans)}",
+            )
+        for i, h in enumerate(self.humans):
+            if not isinstance(h, TruthHuman):
+                raise fail(
+                    "schema", f"truth.humans[{i}]", f"expected TruthHuman, got {type(h).__name__}"
+                )
+        ids = [h.human for h in self.humans]
+        if len(set(ids)) != len(ids):
+            raise fail("range", "truth.humans", f"expected distinct human ids, got {ids}")
+        self._set("humans", tuple(self.humans))
+
+    def by_human(self) -> dict[int, TruthHuman]:
+        """The humans keyed by id."""
+        return {h.human: h for h in self.humans}
+
+    def to_wire(self) -> dict[str, Any]:
+        return {**self.header(), "humans": [h.to_wire() for h in self.humans]}
+
+
+def _human_from_map(value: object, where: str) -> TruthHuman:
+    m = as_map(value, where)
+    expect_keys(m, where, _HUMAN_KEYS)
+    try:
+        return TruthHuman(
+            human=get_int(m, "human", where),
+            pos=get_f32(m, "pos", where, (POS_DIMS,)),
+            label=get_int(m, "label", where),
+            future=get_int_array(m, "future", where, MAX_FUTURE),
+        )
+    except CodecError as err:
+        raise err.relocated(_HUMAN_WHERE, where) from None
+
+
+def _from_map(m: dict[Any, Any]) -> TruthMsg:
+    w = "truth"
+    open_message(m, w, _KEYS)
+    humans = get_array(m, "humans", w, MAX_TRUTH_HUMANS)
+    return TruthMsg(
+        frame=get_int(m, "frame", w),
+        ts=get_float(m, "ts", w),
+        humans=tuple(_human_from_map(h, f"{w}.humans[{i}]") for i, h in enumerate(humans)),
+        robot=get_str(m, "robot", w),
+        v=m["v"],
+    )
+
+
+def decode_truth(payload: bytes) -> TruthMsg:
+    """Decode and validate a truth payload; raises CodecError on anything wrong."""
+    return decode_with("truth", payload, _from_map)
