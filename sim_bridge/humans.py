@@ -107,7 +107,7 @@ class Human:
     def _start_work_move(self) -> None:
         pts = self.layout.stations[self.station].work_points
         self.work_goal = np.asarray(pts[int(self.rng.integers(len(pts)))], dtype=np.float64)
-        self.work_hold = float(self.rng.uniform(1.5, 4.0))
+        self.work_hold = float(self.rng.uniform(0.8, 3.0))
 
     def _face_station(self) -> float:
         objs = self.layout.stations[self.station].objects
@@ -121,8 +121,8 @@ class Human:
         to_goal = self.work_goal - self.xy
         dist = float(np.linalg.norm(to_goal))
         if dist > 0.1:
-            # Shuffle to another work point at a slow pace.
-            step = min(dist, 0.5 * DT_S)
+            # Step over to another work point at an unhurried pace.
+            step = min(dist, 0.7 * DT_S)
             nxt = self.xy + to_goal / dist * step
             if self.grid.is_free(nxt) or not self.grid.is_free(self.xy):
                 self.xy = nxt
@@ -150,7 +150,7 @@ class Human:
             self.task = self._draw_task()
         origin = self.station
         self.target = self._next_station(exclude=(origin,))
-        self._plan(self.target)
+        self._plan(self.target, detour=bool(self.rng.random() < self.cfg.detour_prob))
         self.v_nominal = float(self.rng.uniform(0.9, 1.5))
         self.mode = "walk"
         self.pause_at = (float(self.rng.uniform(0.2, 0.8)) * self.path_len
@@ -159,15 +159,38 @@ class Human:
                         if self.rng.random() < self.cfg.change_mind_prob else np.inf)
 
     # ---- walking --------------------------------------------------------------------------
-    def _plan(self, target: int) -> None:
+    def _plan(self, target: int, detour: bool = False) -> None:
         goal = self.layout.stations[target].work_spot
-        self.path = self.grid.path_from_field(self.fields[target], self.xy, goal)
+        via = self._pick_via(target) if detour else None
+        if via is None:
+            self.path = self.grid.path_from_field(self.fields[target], self.xy, goal)
+        else:
+            first = self.grid.shortest_path(self.xy, via)
+            second = self.grid.path_from_field(self.fields[target], via, goal)
+            self.path = np.vstack([first, second[1:]])
         self.cum = polyline_length(self.path)
         self.path_len = float(self.cum[-1])
         self.s = 0.0
         # The new path starts where the worker stands: no drift to carry over.
         self.lat = 0.0
         self.lat_rate = 0.0
+
+    def _pick_via(self, target: int) -> np.ndarray | None:
+        """A free point off the direct route that costs at most 60% extra walking."""
+        field = self.fields[target]
+        direct = field[self.grid.cell(self.xy)]
+        W, H = self.layout.floor_m
+        for _ in range(30):
+            p = self.rng.uniform([0.5, 0.5], [W - 0.5, H - 0.5])
+            c = self.grid.cell(p)
+            if self.grid.blocked[c] or not np.isfinite(field[c]):
+                continue
+            away = float(np.linalg.norm(p - self.xy))
+            if away < 2.0 or field[c] < 2.0:
+                continue
+            if away * 1.15 + field[c] <= 1.6 * direct:
+                return self.grid.center(c)
+        return None
 
     def _walk_step(self) -> None:
         if self.s >= self.mind_at:

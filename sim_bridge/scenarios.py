@@ -21,11 +21,14 @@ class ScenarioConfig:
     pause_prob: float
     # Chance per walk that the worker turns to another station part-way.
     change_mind_prob: float
+    # Chance per walk that the worker goes by way of somewhere else on the floor (a rack to
+    # pick a part from, a colleague): the path bends where no straight extrapolation expects.
+    detour_prob: float = 0.0
 
     def __post_init__(self) -> None:
         if self.scenario not in (1, 2, 3):
             raise ValueError(f"scenario must be 1, 2 or 3, got {self.scenario}")
-        for name in ("pause_prob", "change_mind_prob"):
+        for name in ("pause_prob", "change_mind_prob", "detour_prob"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be a probability")
 
@@ -34,9 +37,9 @@ SCENARIOS: dict[int, ScenarioConfig] = {
     1: ScenarioConfig(1, obstacles=False, robots_move=False, wobble_m=0.08, pause_prob=0.15,
                       change_mind_prob=0.08),
     2: ScenarioConfig(2, obstacles=True, robots_move=False, wobble_m=0.15, pause_prob=0.25,
-                      change_mind_prob=0.15),
+                      change_mind_prob=0.15, detour_prob=0.3),
     3: ScenarioConfig(3, obstacles=True, robots_move=True, wobble_m=0.15, pause_prob=0.25,
-                      change_mind_prob=0.15),
+                      change_mind_prob=0.15, detour_prob=0.3),
 }
 
 
