@@ -2,8 +2,8 @@
 
 At 10 Hz wall clock it publishes, for every robot, that robot's FrameMsg on
 ``swarm/<fleet>/sim/<robot>/frame`` and the frame's TruthMsg on ``swarm/<fleet>/sim/truth``
-(truth first, so that a scorer has it before any robot decides). A user's own detector
-replaces it by publishing the same messages.
+(the frames first, back to back, then the truth: scorers match by frame index). A user's
+own detector replaces it by publishing the same messages.
 
 The world runs ``lookahead`` frames ahead of what is published so that each TruthMsg can carry
 the labels of the next frames (``future``), which scoring a forecast needs; the published
@@ -16,6 +16,7 @@ two round-trip.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import threading
 import time
@@ -144,6 +145,9 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
     if cfg.wait_robots > 0:
         alive = wait_for_robots(session, cfg.fleet, cfg.wait_robots, cfg.wait_s, stop)
         log.info("sim: %d robots alive %s", len(alive), alive)
+        # A robot declares its subscriptions around its token: let them all land before
+        # frame 0, or its first frame may find no route yet.
+        stop.wait(0.3)
     n_frames = round(cfg.seconds * cfg.rate_hz)
     period = 1.0 / cfg.rate_hz
     t0 = time.monotonic()
@@ -156,13 +160,17 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
         if delay > 0 and stop.wait(delay):
             break
         wf, future = source.next()
-        now = time.time()
-        truth_pub.put(encode(truth_msg(wf.frame, wf.humans, future, ts=now)))
-        for obs in wf.observations:
-            pubs[obs.robot].put(encode(frame_msg(obs, ts=now)))
+        # Build the messages first so that the robots' frames leave back to back; each
+        # frame's ts is taken just before its own encoding and publication.
+        msgs = [frame_msg(obs, ts=0.0) for obs in wf.observations]
+        for m in msgs:
+            pubs[m.robot].put(encode(dataclasses.replace(m, ts=time.time())))
+        truth_pub.put(encode(truth_msg(wf.frame, wf.humans, future)))
         published += 1
         if on_frame is not None:
             on_frame(wf.frame)
+    # Let the last frame leave the transmission queues before the session closes.
+    stop.wait(0.3)
     for p in [*pubs.values(), truth_pub]:
         p.undeclare()
     return published

@@ -1,0 +1,230 @@
+"""Network benchmarks of ``swarm bench``: codec cost, frame-to-decision latency, raw Zenoh RTT.
+
+* ``codec_us``: encode / decode of the messages a robot handles per frame (embedding, vote,
+  decision, and its camera frame), microseconds;
+* ``e2e_ms``: 4 peers and the sim on loopback, no loss: time from a frame's publication by
+  the sim (the FrameMsg's ``ts``) to each robot's published decision for it;
+* ``zenoh_rtt_ms``: in the same run, at the same 10 Hz pace, a ping from this process to a
+  bare Zenoh echo process and back: what the network itself costs (one way is about half).
+
+``python -m peer.bench_net echo --connect ENDPOINT`` is the echo process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import queue
+import sys
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+PING_KEY = "swarm/{fleet}/bench/ping"
+PONG_KEY = "swarm/{fleet}/bench/pong"
+
+
+def _stats(xs: list[float], scale: float = 1.0) -> dict[str, float | int | None]:
+    if not xs:
+        return {"p50": None, "p99": None, "n": 0}
+    a = np.asarray(xs, dtype=np.float64) * scale
+    return {"p50": round(float(np.percentile(a, 50)), 3),
+            "p99": round(float(np.percentile(a, 99)), 3), "n": len(xs)}
+
+
+def measure_codec(args: argparse.Namespace) -> dict[str, Any]:
+    from codec import (
+        DecisionMsg,
+        EmbeddingMsg,
+        FrameMsg,
+        VoteMsg,
+        decode,
+        encode,
+    )
+
+    rng = np.random.default_rng(0)
+    iters = max(100, min(int(getattr(args, "iters", 1000)), 5000))
+    m = 12
+    msgs = {
+        "embedding": EmbeddingMsg(robot="r1", human=1, frame=1, ts=time.time(),
+                                  emb=rng.standard_normal(128).astype(np.float32), vis=0.5),
+        "vote": VoteMsg(robot="r1", human=1, frame=1, ts=time.time(), pred=2, conf=0.7, vis=0.5,
+                        mode="collective-4",
+                        probs=np.array([0.1, 0.1, 0.7, 0.1], np.float32)),
+        "decision": DecisionMsg(robot="r1", human=1, frame=1, ts=time.time(), pred=2,
+                                mode="collective-4", n=4, voters=("r1", "r2", "r3", "r4"),
+                                weights=np.array([0.0, 0.1, 0.8, 0.1], np.float32)),
+        "frame": FrameMsg(robot="r1", frame=1, ts=time.time(), t=0.1,
+                          pose=np.zeros(3, np.float32),
+                          cam=np.array([600, 600, 320, 240, 640, 480, 1.0, 12.0], np.float32),
+                          cls=np.array([0] + [4] * (m - 1), np.int64),
+                          box=np.tile(np.array([10, 10, 50, 90], np.float32), (m, 1)),
+                          conf=np.full(m, 0.9, np.float32),
+                          track=np.array([1] + [-1] * (m - 1), np.int64),
+                          color=np.full((m, 3), 0.5, np.float32),
+                          kp={1: np.full((17, 3), 0.5, np.float32)}, vis=0.5),
+    }
+    enc: dict[str, list[float]] = {}
+    dec: dict[str, list[float]] = {}
+    for kind, msg in msgs.items():
+        payload = encode(msg)
+        e, d = [], []
+        for _ in range(iters):
+            t = time.perf_counter()
+            payload = encode(msg)
+            t1 = time.perf_counter()
+            decode(kind, payload)
+            t2 = time.perf_counter()
+            e.append(t1 - t)
+            d.append(t2 - t1)
+        enc[kind], dec[kind] = e, d
+    hot = ("embedding", "vote", "decision")
+    return {
+        "encode": _stats([x for k in hot for x in enc[k]], 1e6),
+        "decode": _stats([x for k in hot for x in dec[k]], 1e6),
+        "by_kind": {k: {"encode": _stats(enc[k], 1e6), "decode": _stats(dec[k], 1e6),
+                        "bytes": len(encode(msgs[k]))} for k in msgs},
+    }
+
+
+def _open(connect: str, listen: str) -> Any:
+    import zenoh
+
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps("peer"))
+    conf.insert_json5("scouting/multicast/enabled", json.dumps(False))
+    conf.insert_json5("listen/endpoints", json.dumps([listen]))
+    conf.insert_json5("connect/endpoints", json.dumps([connect]))
+    return zenoh.open(conf)
+
+
+def echo_main(argv: list[str]) -> int:
+    """The echo process: every ping comes back on the pong key, untouched."""
+    import signal
+
+    p = argparse.ArgumentParser(prog="python -m peer.bench_net echo")
+    p.add_argument("--connect", required=True)
+    p.add_argument("--fleet", default="default")
+    a = p.parse_args(argv)
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    q: queue.SimpleQueue = queue.SimpleQueue()
+    session = _open(a.connect, "tcp/127.0.0.1:0")
+    try:
+        pub = session.declare_publisher(PONG_KEY.format(fleet=a.fleet), express=True)
+        sub = session.declare_subscriber(PING_KEY.format(fleet=a.fleet),
+                                         lambda s: q.put(s.payload.to_bytes()))
+        print(json.dumps({"event": "start"}), flush=True)
+        while not stop.is_set():
+            try:
+                b = q.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            pub.put(b)
+        sub.undeclare()
+        pub.undeclare()
+    finally:
+        session.close()
+    return 0
+
+
+def measure_network(args: argparse.Namespace) -> dict[str, Any]:
+    """One loopback run: 4 peers + sim + echo; returns e2e_ms and zenoh_rtt_ms."""
+    from peer.launch import Child, LocalSwarm, SwarmSpec, loop_endpoint, port_free
+
+    robots = int(getattr(args, "robots", 4) or 4)
+    seconds = float(getattr(args, "net_seconds", 15.0) or 15.0)
+    port = int(getattr(args, "net_port", 0) or 0)
+    if not port:
+        import socket
+
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+    if not port_free(port):
+        raise RuntimeError(f"port {port} in use")
+    spec = SwarmSpec(robots=robots, humans=1, scenario=int(getattr(args, "net_scenario", 3)),
+                     seconds=seconds, drop=0.0, seed=int(getattr(args, "seed", 0)), port=port,
+                     weights=getattr(args, "weights", None))
+    swarm = LocalSwarm(spec)
+    echo = None
+    session = None
+    rtts: list[float] = []
+    warm_frames = 10  # the first second: peers learning the delivery times
+    try:
+        failed = swarm.start_peers()
+        if failed:
+            raise RuntimeError(f"peers {failed} did not start: "
+                               f"{swarm.peers[failed[0]].stderr_tail()}")
+        echo = Child("echo", [sys.executable, "-m", "peer.bench_net", "echo", "--connect",
+                              spec.hub], None, swarm.log_dir, swarm.env)
+        if echo.wait_event("start", 60) is None:
+            raise RuntimeError(f"echo did not start: {echo.stderr_tail()}")
+        session = _open(spec.hub, loop_endpoint(0))
+        pongs: queue.SimpleQueue = queue.SimpleQueue()
+        sub = session.declare_subscriber(PONG_KEY.format(fleet=spec.fleet),
+                                         lambda s: pongs.put(time.perf_counter()))
+        ping = session.declare_publisher(PING_KEY.format(fleet=spec.fleet), express=True)
+        time.sleep(0.5)
+        swarm.start_sim()
+        payload = bytes(600)  # about an embedding message
+        t0 = time.monotonic()
+        k = 0
+        while swarm.sim is not None and swarm.sim.alive() and time.monotonic() - t0 < seconds + 90:
+            # Half a period off the frames' phase would be kinder; same pace is what we want.
+            t_next = t0 + k * 0.1
+            time.sleep(max(0.0, t_next - time.monotonic()))
+            t = time.perf_counter()
+            ping.put(payload)
+            try:
+                got = pongs.get(timeout=0.09)
+                rtts.append(got - t)
+            except queue.Empty:
+                pass
+            k += 1
+        sub.undeclare()
+        ping.undeclare()
+        time.sleep(0.3)
+    finally:
+        swarm.stop()
+        if echo is not None:
+            echo.stop()
+        if session is not None:
+            session.close()
+    lat = []
+    for c in swarm.peers.values():
+        for e in c.events:
+            if (e.get("event") == "decision" and e.get("latency_ms") is not None
+                    and int(e["frame"]) >= warm_frames):
+                lat.append(float(e["latency_ms"]))
+    return {"e2e_ms": {**_stats(lat), "robots": robots, "scenario": spec.scenario,
+                       "seconds": seconds},
+            "zenoh_rtt_ms": _stats(rtts[warm_frames:], 1000.0)}
+
+
+_NET_CACHE: dict[int, dict[str, Any]] = {}
+
+
+def _network_once(args: argparse.Namespace) -> dict[str, Any]:
+    key = id(args)
+    if key not in _NET_CACHE:
+        _NET_CACHE[key] = measure_network(args)
+    return _NET_CACHE[key]
+
+
+# For swarm_cli/cmd_bench.py: name -> fn(args) -> dict; e2e_ms and zenoh_rtt_ms share one run.
+MEASUREMENTS = {
+    "codec_us": measure_codec,
+    "e2e_ms": lambda args: _network_once(args)["e2e_ms"],
+    "zenoh_rtt_ms": lambda args: _network_once(args)["zenoh_rtt_ms"],
+}
+
+
+if __name__ == "__main__":
+    if len(sys.argv) > 1 and sys.argv[1] == "echo":
+        sys.exit(echo_main(sys.argv[2:]))
+    print("usage: python -m peer.bench_net echo --connect ENDPOINT", file=sys.stderr)
+    sys.exit(2)

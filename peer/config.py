@@ -1,0 +1,84 @@
+"""Settings of one robot peer, validated once at start-up."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from codec import ID_PATTERN
+
+# Robot and fleet ids become single key-expression chunks (the codec's ID_PATTERN).
+_ID = re.compile(ID_PATTERN)
+
+
+def valid_id(text: str) -> bool:
+    return isinstance(text, str) and _ID.fullmatch(text) is not None
+
+
+@dataclass
+class PeerConfig:
+    robot: str
+    fleet: str = "default"
+    # Bernoulli probability of dropping each incoming message from another robot.
+    drop: float = 0.0
+    seed: int = 0
+    # Path of a model bundle; None: the default bundle shipped in swarm/weights/.
+    weights: str | None = None
+    log_json: bool = False
+    # How long a robot waits for the other live robots' embeddings of a frame, from the moment
+    # its own frame arrived; then again for their votes, from the moment it voted.
+    deadline_ms: float = 40.0
+    vote_deadline_ms: float = 40.0
+    # Peers that did not deliver a human in the previous frame (most likely they do not see
+    # it) are waited for this long only; = deadline_ms waits for every live peer; None adapts
+    # it to the observed delivery times (peer/gather.py).
+    grace_ms: float | None = None
+    # Messages more than this many frames behind the newest own frame are rejected as stale.
+    stale_frames: int = 20
+    # ... and this many ahead of it as implausible (bounds the buffer a liar could fill).
+    future_frames: int = 50
+    # A summary event every this many seconds (0: only at exit).
+    summary_every_s: float = 10.0
+    # At most this many rejection log lines per reason per second window.
+    log_rate_per_s: float = 1.0
+    # Torch threads for inference: several peers share a small machine.
+    torch_threads: int = 1
+
+    def __post_init__(self) -> None:
+        if not valid_id(self.robot):
+            raise ValueError(f"robot id {self.robot!r}: expected {ID_PATTERN}")
+        if not valid_id(self.fleet):
+            raise ValueError(f"fleet {self.fleet!r}: expected {ID_PATTERN}")
+        if not (0.0 <= float(self.drop) <= 1.0):
+            raise ValueError(f"drop must be within [0, 1], got {self.drop}")
+        self.drop = float(self.drop)
+        if int(self.seed) < 0:
+            raise ValueError(f"seed must be >= 0, got {self.seed}")
+        self.seed = int(self.seed)
+        for name in ("deadline_ms", "vote_deadline_ms", "grace_ms"):
+            if getattr(self, name) is None and name == "grace_ms":
+                continue
+            v = float(getattr(self, name))
+            if not (0.0 < v <= 1000.0):
+                raise ValueError(f"{name} must be within (0, 1000] ms, got {v}")
+            setattr(self, name, v)
+        if int(self.stale_frames) < 1 or int(self.future_frames) < 1:
+            raise ValueError("stale_frames and future_frames must be >= 1")
+        if float(self.summary_every_s) < 0:
+            raise ValueError("summary_every_s must be >= 0")
+        if float(self.log_rate_per_s) <= 0:
+            raise ValueError("log_rate_per_s must be > 0")
+        if int(self.torch_threads) < 1:
+            raise ValueError("torch_threads must be >= 1")
+
+    @property
+    def deadline_s(self) -> float:
+        return self.deadline_ms / 1000.0
+
+    @property
+    def grace_s(self) -> float | None:
+        return None if self.grace_ms is None else min(self.grace_ms, self.deadline_ms) / 1000.0
+
+    @property
+    def vote_deadline_s(self) -> float:
+        return self.vote_deadline_ms / 1000.0

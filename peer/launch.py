@@ -1,0 +1,229 @@
+"""Start a local swarm on loopback: N ``swarm peer`` processes and one ``swarm sim``.
+
+Used by ``swarm demo`` and ``swarm bench``. Peer r1 listens on tcp/127.0.0.1:<port> (outside
+tools connect there); the other peers and the sim listen on an ephemeral loopback port and
+connect to it; Zenoh's gossip then meshes the peers directly. Multicast scouting is off, so
+nothing leaves the machine. Each child's stdout (JSON events) is read on its own thread;
+children are stopped by pid (SIGINT, then SIGKILL after a grace period).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+LOOP = "127.0.0.1"
+
+
+def loop_endpoint(port: int) -> str:
+    return f"tcp/{LOOP}:{port}"
+
+
+def port_free(port: int) -> bool:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        # As a listener would: a port left in TIME_WAIT by a previous run is free to reuse.
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((LOOP, port))
+        except OSError:
+            return False
+    return True
+
+
+class Child:
+    """A child process; its stdout lines go to ``on_line`` (and JSON ones to ``events``)."""
+
+    def __init__(self, name: str, argv: list[str], on_event: Callable[[str, dict], None] | None,
+                 log_dir: Path, env: dict[str, str] | None = None) -> None:
+        self.name = name
+        self.argv = argv
+        self.err_path = log_dir / f"{name}.err"
+        self._err = open(self.err_path, "wb")  # noqa: SIM115 - closed in stop()
+        self.p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=self._err, text=True,
+                                  env=env)
+        self.pid = self.p.pid
+        self._interrupted = False
+        self.on_event = on_event
+        self.events: list[dict[str, Any]] = []
+        self.cv = threading.Condition()
+        self.reader = threading.Thread(target=self._read, daemon=True, name=f"read-{name}")
+        self.reader.start()
+
+    def _read(self) -> None:
+        assert self.p.stdout is not None
+        for line in self.p.stdout:
+            try:
+                ev = json.loads(line)
+            except ValueError:
+                continue
+            if not isinstance(ev, dict):
+                continue
+            with self.cv:
+                self.events.append(ev)
+                self.cv.notify_all()
+            if self.on_event is not None:
+                # A printing hiccup must not stop the reader.
+                with contextlib.suppress(Exception):
+                    self.on_event(self.name, ev)
+        with self.cv:
+            self.cv.notify_all()
+
+    def wait_event(self, kind: str, timeout: float) -> dict[str, Any] | None:
+        deadline = time.monotonic() + timeout
+        with self.cv:
+            while True:
+                for ev in self.events:
+                    if ev.get("event") == kind:
+                        return ev
+                left = deadline - time.monotonic()
+                if left <= 0 or (self.p.poll() is not None and not self.reader.is_alive()):
+                    return None
+                self.cv.wait(min(left, 0.25))
+
+    def alive(self) -> bool:
+        return self.p.poll() is None
+
+    def interrupt(self) -> None:
+        """SIGINT, once: a second one could land while the child is already shutting down."""
+        if not self._interrupted and self.p.poll() is None:
+            self._interrupted = True
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(self.pid, signal.SIGINT)
+
+    def stop(self, grace_s: float = 5.0) -> int | None:
+        if self.p.poll() is None:
+            self.interrupt()
+            try:
+                self.p.wait(grace_s)
+            except subprocess.TimeoutExpired:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(self.pid, signal.SIGKILL)
+                self.p.wait(5)
+        self.reader.join(2)
+        with contextlib.suppress(Exception):
+            self._err.close()
+        return self.p.returncode
+
+    def stderr_tail(self, n: int = 2000) -> str:
+        try:
+            return self.err_path.read_text(errors="replace")[-n:]
+        except OSError:
+            return ""
+
+
+@dataclass
+class SwarmSpec:
+    robots: int = 4
+    humans: int = 1
+    scenario: int = 3
+    seconds: float = 30.0
+    drop: float = 0.3
+    seed: int = 0
+    port: int = 7447
+    fleet: str = "default"
+    weights: str | None = None
+    peer_args: list[str] = field(default_factory=list)
+    sim_args: list[str] = field(default_factory=list)
+
+    @property
+    def robot_ids(self) -> list[str]:
+        return [f"r{i + 1}" for i in range(self.robots)]
+
+    @property
+    def hub(self) -> str:
+        return loop_endpoint(self.port)
+
+
+def _swarm_cmd() -> list[str]:
+    return [sys.executable, "-m", "swarm_cli.main"]
+
+
+def _zenoh_flags(listen: str, connect: str | None) -> list[str]:
+    out = ["--no-multicast-scouting", "--listen", listen]
+    if connect:
+        out += ["--connect", connect]
+    return out
+
+
+class LocalSwarm:
+    def __init__(self, spec: SwarmSpec, on_event: Callable[[str, dict], None] | None = None,
+                 log_dir: Path | None = None) -> None:
+        self.spec = spec
+        self.on_event = on_event
+        self.log_dir = Path(log_dir or tempfile.mkdtemp(prefix="swarm-demo-"))
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.peers: dict[str, Child] = {}
+        self.sim: Child | None = None
+        self.env = dict(os.environ)
+        # Where this code lives, so that children import the same packages.
+        root = str(Path(__file__).resolve().parents[1])
+        self.env["PYTHONPATH"] = root + os.pathsep + self.env.get("PYTHONPATH", "")
+        self.env.setdefault("PYTHONUNBUFFERED", "1")
+
+    def peer_argv(self, robot: str) -> list[str]:
+        s = self.spec
+        argv = [*_swarm_cmd(), "peer", "--robot", robot, "--fleet", s.fleet, "--drop",
+                str(s.drop), "--seed", str(s.seed), "--log-json", "--summary-every", "0"]
+        if s.weights:
+            argv += ["--weights", s.weights]
+        hub_listener = robot == s.robot_ids[0]
+        argv += _zenoh_flags(s.hub if hub_listener else loop_endpoint(0),
+                             None if hub_listener else s.hub)
+        return argv + list(s.peer_args)
+
+    def sim_argv(self) -> list[str]:
+        s = self.spec
+        return [*_swarm_cmd(), "sim", "--fleet", s.fleet, "--scenario", str(s.scenario),
+                "--robots", str(s.robots), "--humans", str(s.humans), "--seconds",
+                str(s.seconds), "--seed", str(s.seed), "--wait-robots", str(s.robots),
+                "--wait-s", "60", *_zenoh_flags(loop_endpoint(0), s.hub), *s.sim_args]
+
+    def start_peer(self, robot: str) -> Child:
+        c = Child(robot, self.peer_argv(robot), self.on_event, self.log_dir, self.env)
+        self.peers[robot] = c
+        return c
+
+    def start_peers(self, timeout: float = 120.0) -> list[str]:
+        """Start every peer (the hub first); returns the robots that failed to come up."""
+        ids = self.spec.robot_ids
+        hub = self.start_peer(ids[0])
+        if hub.wait_event("start", timeout) is None:
+            return ids
+        for r in ids[1:]:
+            self.start_peer(r)
+        return [r for r in ids[1:] if self.peers[r].wait_event("start", timeout) is None]
+
+    def start_sim(self) -> Child:
+        self.sim = Child("sim", self.sim_argv(), None, self.log_dir, self.env)
+        return self.sim
+
+    def wait_sim(self, timeout: float) -> int | None:
+        if self.sim is None:
+            return None
+        try:
+            return self.sim.p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def stop(self) -> dict[str, int | None]:
+        codes: dict[str, int | None] = {}
+        if self.sim is not None:
+            codes["sim"] = self.sim.stop()
+        for c in self.peers.values():
+            c.interrupt()
+        for r, c in self.peers.items():
+            codes[r] = c.stop()
+        return codes

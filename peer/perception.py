@@ -1,0 +1,96 @@
+"""What the peer needs of the perception core, and the adapter onto swarm.runtime.
+
+The engine talks to a :class:`Perception`: ``embed`` one frame (a 128-d embedding per seen
+human), ``decide`` one human of one frame from the embeddings the other robots delivered for
+it (ego when none arrived, else collective-(1+k); None when this robot does not see the
+human), ``record`` embeddings that arrived after the decision (they still enter later
+windows), ``reset`` on a new episode. Tests plug in small fakes; production uses
+:class:`RuntimePerception` over ``swarm.runtime.RobotPerception``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from swarm.observation import FrameObservation
+
+
+@dataclass(frozen=True)
+class OwnEmbedding:
+    human: int
+    emb: np.ndarray  # (128,) float32
+    vis: float
+
+
+@dataclass(frozen=True)
+class OwnVote:
+    human: int
+    pred: int
+    conf: float
+    vis: float
+    mode: str  # "ego" | "collective-<n>"
+    probs: np.ndarray  # (4,) float32, sums to 1
+
+
+class Perception(Protocol):
+    def embed(self, obs: FrameObservation) -> dict[int, OwnEmbedding]: ...
+
+    def decide(self, frame: int, human: int, others: dict[str, np.ndarray]) -> OwnVote | None:
+        ...
+
+    def record(self, frame: int, human: int, others: dict[str, np.ndarray]) -> None: ...
+
+    def reset(self) -> None: ...
+
+    def versions(self) -> dict[str, Any]: ...
+
+
+class RuntimePerception:
+    """:class:`Perception` over ``swarm.runtime.RobotPerception`` and a model bank file."""
+
+    def __init__(self, robot: str, weights: str | None = None, torch_threads: int = 1) -> None:
+        import torch
+
+        from swarm.bundle import BANK_VERSION, ModelBank, default_weights_path
+        from swarm.runtime import RobotPerception
+
+        torch.set_num_threads(max(1, int(torch_threads)))
+        path = Path(weights) if weights else default_weights_path()
+        self.bank = ModelBank.load(path)
+        self.rp = RobotPerception(self.bank, robot)
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+        meta = self.bank.meta if isinstance(self.bank.meta, dict) else {}
+        self._versions: dict[str, Any] = {
+            "bank": BANK_VERSION,
+            "weights": path.name,
+            "sha256": digest,
+            "n_max": int(self.bank.config.n_max),
+            "extractor": self.bank.config.extractor,
+            "collective": [f"collective-{n}" for n in self.bank.config.robot_counts],
+            **{k: meta[k] for k in ("version", "seed", "created", "git") if k in meta},
+        }
+
+    def embed(self, obs: FrameObservation) -> dict[int, OwnEmbedding]:
+        return {h: OwnEmbedding(h, hf.embedding, float(hf.visibility))
+                for h, hf in self.rp.embed(obs).items()}
+
+    def decide(self, frame: int, human: int, others: dict[str, np.ndarray]) -> OwnVote | None:
+        v = self.rp.decide(human, frame, others)
+        if v is None:
+            return None
+        return OwnVote(human, int(v.pred), float(v.conf), float(v.vis), v.mode,
+                       np.asarray(v.probs, dtype=np.float32))
+
+    def record(self, frame: int, human: int, others: dict[str, np.ndarray]) -> None:
+        self.rp.record_peers(human, frame, others)
+
+    def reset(self) -> None:
+        self.rp.reset()
+
+    def versions(self) -> dict[str, Any]:
+        return dict(self._versions)

@@ -1,0 +1,140 @@
+"""Scoring a networked run against the sim's ground truth (``swarm demo``'s summary).
+
+Inputs: every robot's JSON events (``decision``, ``mode``, ``summary``) and the truth labels
+per frame and human from ``swarm/<fleet>/sim/truth``. A decision event carries the consensus
+``pred``, whether the robot itself saw the human (``seen``), its own ``vote`` and ``mode``
+then; no event carries a label, so the peers never see the truth.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+
+def _pct(xs: list[float], q: float) -> float | None:
+    return round(float(np.percentile(xs, q)), 3) if xs else None
+
+
+def _share(num: int, den: int) -> float | None:
+    return round(num / den, 4) if den else None
+
+
+def summarize(robots: list[str], events: dict[str, list[dict[str, Any]]],
+              truth: dict[int, dict[int, int]], *, drop: float, seconds: float,
+              extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    n = len(robots)
+    frames_total = len(truth)
+    # (frame, human) -> robot -> decision event
+    table: dict[tuple[int, int], dict[str, dict[str, Any]]] = {}
+    for r in robots:
+        for e in events.get(r, []):
+            if e.get("event") == "decision":
+                table.setdefault((int(e["frame"]), int(e["human"])), {})[r] = e
+    full_view = {fh for fh, by in table.items()
+                 if len(by) == n and all(by[r].get("seen") for r in robots)}
+    # Frames in which at least one robot saw a human (a robot that sees always decides).
+    visible = {f for (f, _h), by in table.items() if any(e.get("seen") for e in by.values())}
+    full_mode = f"collective-{n}" if n > 1 else "ego"
+    rows = []
+    all_cons = [0, 0]
+    lat_all: list[float] = []
+    switches = 0
+    for r in robots:
+        evs = events.get(r, [])
+        decs = [e for e in evs if e.get("event") == "decision"]
+        frames = {int(e["frame"]) for e in decs}
+        modes: Counter[str] = Counter(e["mode"] for e in decs if e.get("seen") and e.get("mode"))
+        own_ok = own_n = cons_ok = cons_n = 0
+        for e in decs:
+            lab = truth.get(int(e["frame"]), {}).get(int(e["human"]))
+            if lab is None:
+                continue
+            cons_n += 1
+            cons_ok += int(e["pred"]) == lab
+            if e.get("seen") and e.get("vote") is not None:
+                own_n += 1
+                own_ok += int(e["vote"]) == lab
+        all_cons[0] += cons_ok
+        all_cons[1] += cons_n
+        lat = [float(e["latency_ms"]) for e in decs if e.get("latency_ms") is not None]
+        lat_all += lat
+        n_switch = sum(1 for e in evs if e.get("event") == "mode" and e.get("from") != "none")
+        switches += n_switch
+        final = next((e for e in reversed(evs) if e.get("event") == "summary"), {})
+        fv_mine = [fh for fh in full_view if r in table[fh]]
+        rows.append({
+            "robot": r,
+            "frames": len(frames),
+            "decided_share": _share(len(frames), frames_total),
+            "decided_share_visible": _share(len(frames & visible), len(visible)),
+            "mode_frames": dict(sorted(modes.items())),
+            "acc": _share(own_ok, own_n),
+            "consensus_acc": _share(cons_ok, cons_n),
+            "dropped": int(final.get("dropped", 0)),
+            "dropped_by_kind": final.get("dropped_by_kind", {}),
+            "rejected": int(final.get("rejected", 0)),
+            "rejected_by_reason": final.get("rejected_by_reason", {}),
+            "late": int(final.get("late", 0)),
+            "switches": n_switch,
+            "full_view_frames": len(full_view),
+            "full_view_collective": sum(1 for fh in fv_mine
+                                        if table[fh][r].get("mode") == full_mode),
+            "collective_sizes": sorted({m for m in modes if m.startswith("collective-")},
+                                       key=lambda m: int(m.split("-")[1])),
+            "latency_ms": {"p50": _pct(lat, 50), "p99": _pct(lat, 99)},
+        })
+    everyone = [by for by in table.values() if len(by) == n]
+    agree = sum(1 for by in everyone if len({int(e["pred"]) for e in by.values()}) == 1)
+    fv_total = len(full_view) * n
+    fv_coll = sum(row["full_view_collective"] for row in rows)
+    out = {
+        "robots": rows,
+        "frames": frames_total,
+        "frames_visible": len(visible),
+        "agreement": _share(agree, len(everyone)),
+        "consensus_acc": _share(all_cons[0], all_cons[1]),
+        "switches": switches,
+        "drop": drop,
+        "seconds": seconds,
+        "full_view": {"frames": len(full_view), "mode": full_mode,
+                      "share_in_mode": _share(fv_coll, fv_total)},
+        "latency_ms": {"p50": _pct(lat_all, 50), "p99": _pct(lat_all, 99)},
+    }
+    if extra:
+        out.update(extra)
+    return out
+
+
+def format_table(summary: dict[str, Any]) -> str:
+    rows = summary["robots"]
+    modes = sorted({m for r in rows for m in r["mode_frames"]},
+                   key=lambda m: 0 if m == "ego" else int(m.split("-")[1]))
+    head = ["robot", "frames", "decided", *modes, "acc", "cons_acc", "dropped", "rejected",
+            "full_view", "p50_ms"]
+    lines = [" | ".join(head), " | ".join("---" for _ in head)]
+
+    def f(x: Any) -> str:
+        if x is None:
+            return "-"
+        return f"{x:.3f}" if isinstance(x, float) else str(x)
+
+    for r in rows:
+        cells = [r["robot"], r["frames"], r["decided_share"],
+                 *[r["mode_frames"].get(m, 0) for m in modes], r["acc"], r["consensus_acc"],
+                 r["dropped"], r["rejected"],
+                 f"{r['full_view_collective']}/{r['full_view_frames']}",
+                 r["latency_ms"]["p50"]]
+        lines.append(" | ".join(f(c) for c in cells))
+    fv = summary["full_view"]
+    lines.append("")
+    lines.append(
+        f"frames {summary['frames']}  agreement {f(summary['agreement'])}  "
+        f"consensus_acc {f(summary['consensus_acc'])}  switches {summary['switches']}  "
+        f"drop {summary['drop']}  full-view frames {fv['frames']} "
+        f"({fv['mode']} on {f(fv['share_in_mode'])})  "
+        f"latency p50 {f(summary['latency_ms']['p50'])} ms p99 "
+        f"{f(summary['latency_ms']['p99'])} ms")
+    return "\n".join(lines)

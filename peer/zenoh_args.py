@@ -1,0 +1,113 @@
+"""Zenoh's usual command-line flags, shared by every ``swarm`` command that opens a session.
+
+The flags are the ones of Zenoh's own example programs, so a user who knows ``z_sub`` knows
+ours: ``--mode``, ``--connect``, ``--listen``, ``--config FILE``, ``--no-multicast-scouting``
+and ``--cfg KEY:VALUE`` (VALUE is JSON5). On top of those we shorten the transport lease so
+that a robot that vanishes without undeclaring its liveliness token (power cut, radio gone)
+leaves the others' membership within a couple of seconds instead of Zenoh's default 10 s.
+
+Precedence, lowest first: Zenoh's defaults, our short lease (only where the config file left
+the lease at Zenoh's default), the config file, the explicit flags, then ``--cfg`` pairs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+# Zenoh's own default link lease (ms); ours is applied only when the lease is still this.
+ZENOH_DEFAULT_LEASE_MS = 10_000
+# Our default: keep-alives every lease/4 = 250 ms, a silent peer is declared gone after 1 s.
+DEFAULT_LEASE_MS = 1_000
+DEFAULT_KEEP_ALIVE = 4
+
+LEASE_KEY = "transport/link/tx/lease"
+KEEP_ALIVE_KEY = "transport/link/tx/keep_alive"
+
+
+def add_zenoh_args(parser: argparse.ArgumentParser) -> None:
+    """Add Zenoh's standard session flags to ``parser`` (in their own argument group)."""
+    g = parser.add_argument_group("zenoh session")
+    g.add_argument("--mode", "-m", choices=["peer", "client", "router"], default=None,
+                   help="Zenoh session mode (default: the config file's, else peer)")
+    g.add_argument("--connect", "-e", metavar="ENDPOINT", action="append", default=None,
+                   help="endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    g.add_argument("--listen", "-l", metavar="ENDPOINT", action="append", default=None,
+                   help="endpoint to listen on, e.g. tcp/127.0.0.1:0 (repeatable)")
+    g.add_argument("--config", "-c", metavar="FILE", default=None,
+                   help="Zenoh JSON5 configuration file (see deploy/)")
+    g.add_argument("--no-multicast-scouting", action="store_true", default=False,
+                   help="disable UDP multicast scouting (use explicit --connect endpoints)")
+    g.add_argument("--cfg", metavar="KEY:VALUE", action="append", default=[],
+                   help="any Zenoh config change as KEY:VALUE, VALUE in JSON5, e.g. "
+                        "--cfg 'transport/link/tx/lease:2000' (repeatable)")
+    g.add_argument("--lease-ms", type=int, default=DEFAULT_LEASE_MS,
+                   help="transport lease in ms when the config does not set one "
+                        "(default: %(default)s; Zenoh's own default is 10000)")
+
+
+def parse_cfg_pair(text: str) -> tuple[str, str]:
+    """Split one ``--cfg`` argument at its first colon; the value stays JSON5 text."""
+    key, sep, value = text.partition(":")
+    if not sep or not key.strip() or not value.strip():
+        raise ValueError(f"--cfg expects KEY:VALUE (VALUE in JSON5), got {text!r}")
+    return key.strip(), value
+
+
+def config_overrides(args: argparse.Namespace) -> list[tuple[str, str]]:
+    """The (key, JSON5 value) insertions the flags ask for, in the order they apply.
+
+    Kept apart from :func:`zenoh_config` so that it can be tested without Zenoh and so that
+    the demo can forward the same settings to its child processes.
+    """
+    out: list[tuple[str, str]] = []
+    if getattr(args, "mode", None):
+        out.append(("mode", json.dumps(args.mode)))
+    if getattr(args, "connect", None):
+        out.append(("connect/endpoints", json.dumps(list(args.connect))))
+    if getattr(args, "listen", None):
+        out.append(("listen/endpoints", json.dumps(list(args.listen))))
+    if getattr(args, "no_multicast_scouting", False):
+        out.append(("scouting/multicast/enabled", json.dumps(False)))
+    for pair in getattr(args, "cfg", None) or []:
+        out.append(parse_cfg_pair(pair))
+    return out
+
+
+def zenoh_config(args: argparse.Namespace) -> Any:
+    """Build a ``zenoh.Config`` from the parsed flags (see the module doc for precedence)."""
+    import zenoh
+
+    conf = zenoh.Config.from_file(args.config) if getattr(args, "config", None) else zenoh.Config()
+    lease = int(getattr(args, "lease_ms", DEFAULT_LEASE_MS) or 0)
+    if lease > 0 and get_json(conf, LEASE_KEY) == ZENOH_DEFAULT_LEASE_MS:
+        conf.insert_json5(LEASE_KEY, json.dumps(lease))
+        conf.insert_json5(KEEP_ALIVE_KEY, json.dumps(DEFAULT_KEEP_ALIVE))
+    for key, value in config_overrides(args):
+        try:
+            conf.insert_json5(key, value)
+        except Exception as exc:  # zenoh.ZError: unknown key or bad JSON5
+            raise ValueError(f"Zenoh config {key}={value}: {exc}") from exc
+    return conf
+
+
+def get_json(conf: Any, key: str) -> Any:
+    """A config value as a Python object (``Config.get_json`` answers JSON text)."""
+    raw = conf.get_json(key)
+    return json.loads(raw) if isinstance(raw, str) else raw
+
+
+def forward_args(args: argparse.Namespace) -> list[str]:
+    """Command-line flags that reproduce the Zenoh settings of ``args`` (for child processes),
+    except ``--connect``/``--listen`` which the caller chooses per child."""
+    out: list[str] = []
+    if getattr(args, "config", None):
+        out += ["--config", args.config]
+    if getattr(args, "no_multicast_scouting", False):
+        out.append("--no-multicast-scouting")
+    for pair in getattr(args, "cfg", None) or []:
+        out += ["--cfg", pair]
+    if getattr(args, "lease_ms", None) is not None:
+        out += ["--lease-ms", str(args.lease_ms)]
+    return out

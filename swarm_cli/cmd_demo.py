@@ -1,0 +1,154 @@
+"""``swarm demo``: a local swarm on loopback, mode switches live, a summary at the end.
+
+Starts N robot peers and the sim bridge as separate processes on 127.0.0.1 (peer r1 listens on
+``--port`` so that outside Zenoh tools can connect: ``z_sub -e tcp/127.0.0.1:7447 -k
+'swarm/**'``), prints every mode change as it happens, scores the run against the sim's ground
+truth (the demo subscribes to ``swarm/<fleet>/sim/truth`` itself) and prints a per-robot table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+log = logging.getLogger("swarm.demo")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "demo", help="run 4 robot peers and the sim on loopback with packet loss",
+        description="A local swarm: N peers + the sim bridge as separate processes on "
+                    "127.0.0.1, Bernoulli loss on every robot, live mode switches, summary.")
+    p.add_argument("--robots", type=int, default=4)
+    p.add_argument("--humans", type=int, default=1)
+    p.add_argument("--scenario", type=int, default=3, choices=[1, 2, 3])
+    p.add_argument("--seconds", type=float, default=30.0)
+    p.add_argument("--drop", type=float, default=0.3, help="loss probability per message")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the summary")
+    p.add_argument("--port", type=int, default=7447, help="r1 listens on tcp/127.0.0.1:PORT")
+    p.add_argument("--fleet", default="default")
+    p.add_argument("--weights", default=None, help="model bank (default: packaged)")
+    p.add_argument("--quiet", action="store_true", help="do not print mode changes")
+    p.add_argument("--peer-arg", action="append", default=[], metavar="ARG",
+                   help="extra argument for every peer, e.g. --peer-arg=--deadline-ms=60")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from peer.launch import LocalSwarm, SwarmSpec, loop_endpoint, port_free
+    from peer.logs import format_mode_line
+    from peer.scoring import format_table, summarize
+
+    if not 1 <= args.robots <= 6:
+        print("swarm demo: --robots must be within 1..6 (the layout places six)", file=sys.stderr)
+        return 2
+    if not 0.0 <= args.drop <= 1.0:
+        print("swarm demo: --drop must be within [0, 1]", file=sys.stderr)
+        return 2
+    if not port_free(args.port):
+        print(f"swarm demo: tcp/127.0.0.1:{args.port} is in use; pick another --port",
+              file=sys.stderr)
+        return 2
+    weights = args.weights
+    if weights is None:
+        from swarm.bundle import default_weights_path
+
+        if not default_weights_path().exists():
+            print(f"swarm demo: no model bank at {default_weights_path()} "
+                  "(make weights, or pass --weights)", file=sys.stderr)
+            return 2
+    spec = SwarmSpec(robots=args.robots, humans=args.humans, scenario=args.scenario,
+                     seconds=args.seconds, drop=args.drop, seed=args.seed, port=args.port,
+                     fleet=args.fleet, weights=weights, peer_args=list(args.peer_arg))
+    out_lock = threading.Lock()
+
+    def on_event(name: str, ev: dict) -> None:
+        if ev.get("event") == "mode" and not args.quiet:
+            line = format_mode_line(ev["robot"], ev["human"], ev["frame"], ev["from"], ev["to"],
+                                    ev.get("peers", []), ev.get("t"))
+            with out_lock:
+                print(line, flush=True)
+
+    stop = threading.Event()
+
+    def _stop(signum: int, _frame: object) -> None:
+        stop.set()
+
+    old_int = signal.signal(signal.SIGINT, _stop)
+    old_term = signal.signal(signal.SIGTERM, _stop)
+    swarm = LocalSwarm(spec, on_event)
+    truth: dict[int, dict[int, int]] = {}
+    truth_raw: list[bytes] = []
+    session = None
+    t_start = time.time()
+    try:
+        print(f"starting {spec.robots} peers (r1 on {spec.hub}) ...", flush=True)
+        failed = swarm.start_peers()
+        if failed:
+            for r in failed:
+                print(f"peer {r} did not start:\n{swarm.peers[r].stderr_tail()}",
+                      file=sys.stderr)
+            return 1
+        session = _open_session(spec.hub, loop_endpoint(0))
+        from codec import truth_key
+
+        sub = session.declare_subscriber(truth_key(spec.fleet),
+                                         lambda s: truth_raw.append(s.payload.to_bytes()))
+        print(f"peers up in {time.time() - t_start:.1f} s; sim: scenario {spec.scenario}, "
+              f"{spec.humans} human(s), {spec.seconds:g} s, drop {spec.drop}", flush=True)
+        swarm.start_sim()
+        deadline = time.monotonic() + spec.seconds + 90
+        while not stop.is_set() and time.monotonic() < deadline:
+            if swarm.wait_sim(0.2) is not None:
+                break
+        if swarm.sim is not None and swarm.sim.alive():
+            print("stopping the sim early", file=sys.stderr)
+        stop.wait(0.5)  # the last frame's decisions
+        sub.undeclare()
+    finally:
+        codes = swarm.stop()
+        if session is not None:
+            session.close()
+        signal.signal(signal.SIGINT, old_int)
+        signal.signal(signal.SIGTERM, old_term)
+    from codec import CodecError, decode_truth
+
+    for raw in list(truth_raw):
+        try:
+            m = decode_truth(raw)
+        except CodecError:
+            continue
+        truth[m.frame] = {h.human: h.label for h in m.humans}
+    events = {r: list(c.events) for r, c in swarm.peers.items()}
+    summary = summarize(spec.robot_ids, events, truth, drop=spec.drop, seconds=spec.seconds,
+                        extra={"scenario": spec.scenario, "humans": spec.humans,
+                               "seed": spec.seed, "exit_codes": codes,
+                               "logs": str(swarm.log_dir)})
+    print()
+    print(format_table(summary))
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(summary, indent=2))
+        print(f"\nwrote {args.json}")
+    bad = {k: v for k, v in codes.items() if v not in (0, None)}
+    if bad:
+        print(f"non-zero exit codes: {bad} (logs in {swarm.log_dir})", file=sys.stderr)
+    return 0 if not bad else 1
+
+
+def _open_session(connect: str, listen: str):
+    import zenoh
+
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps("peer"))
+    conf.insert_json5("scouting/multicast/enabled", json.dumps(False))
+    conf.insert_json5("listen/endpoints", json.dumps([listen]))
+    conf.insert_json5("connect/endpoints", json.dumps([connect]))
+    return zenoh.open(conf)

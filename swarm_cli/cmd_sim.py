@@ -1,0 +1,65 @@
+"""``swarm sim``: the simulated factory as its own process, publishing at 10 Hz wall clock."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import threading
+
+from peer.zenoh_args import add_zenoh_args
+
+log = logging.getLogger("swarm.sim")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "sim", help="run the sim bridge: publish every robot's frames and the truth",
+        description="Publishes each robot's FrameMsg on swarm/<fleet>/sim/<robot>/frame and "
+                    "the TruthMsg on swarm/<fleet>/sim/truth at --rate Hz wall clock.")
+    p.add_argument("--scenario", type=int, default=3, choices=[1, 2, 3])
+    p.add_argument("--robots", type=int, default=4, help="number of robots r1..rN")
+    p.add_argument("--humans", type=int, default=1)
+    p.add_argument("--seconds", type=float, default=60.0, help="episode length")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--fleet", default="default")
+    p.add_argument("--rate", type=float, default=10.0, help="frames per second (default 10)")
+    p.add_argument("--layout", default="default", help="layout name or JSON file")
+    p.add_argument("--wait-robots", type=int, default=0, metavar="N",
+                   help="before the first frame, wait until N robot peers are alive")
+    p.add_argument("--wait-s", type=float, default=30.0,
+                   help="give up waiting for robots after this many seconds")
+    add_zenoh_args(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import zenoh
+
+    from peer.zenoh_args import zenoh_config
+    from sim_bridge.bridge import BridgeConfig, run_bridge
+
+    try:
+        cfg = BridgeConfig(fleet=args.fleet, scenario=args.scenario, robots=args.robots,
+                           humans=args.humans, seconds=args.seconds, seed=args.seed,
+                           rate_hz=args.rate, layout=args.layout, wait_robots=args.wait_robots,
+                           wait_s=args.wait_s)
+        zconf = zenoh_config(args)
+    except ValueError as exc:
+        log.error("%s", exc)
+        return 2
+    stop = threading.Event()
+
+    def _stop(signum: int, _frame: object) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, _stop)
+    signal.signal(signal.SIGTERM, _stop)
+    with zenoh.open(zconf) as session:
+        try:
+            n = run_bridge(session, cfg, stop)
+        except ValueError as exc:
+            log.error("%s", exc)
+            return 2
+    log.info("sim: published %d frames", n)
+    return 0

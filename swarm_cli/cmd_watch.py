@@ -1,0 +1,42 @@
+"""``swarm watch``: a live terminal view of a fleet: who is alive, modes, votes, consensus,
+message rates, drops and rejections. Connect from any machine, e.g.
+``swarm watch -e tcp/127.0.0.1:7447`` while ``swarm demo`` runs."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+
+from peer.zenoh_args import add_zenoh_args
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("watch", help="live view of a fleet over Zenoh",
+                              description="Subscribes to swarm/<fleet>/robot/** and the "
+                                          "liveliness tokens, queries every robot's info.")
+    p.add_argument("--fleet", default="default")
+    p.add_argument("--interval", type=float, default=1.0, help="refresh period (s)")
+    p.add_argument("--once", action="store_true", help="print one snapshot and exit")
+    add_zenoh_args(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import zenoh
+
+    from peer.watch import run_watch
+    from peer.zenoh_args import zenoh_config
+
+    try:
+        conf = zenoh_config(args)
+    except ValueError as exc:
+        print(f"swarm watch: {exc}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    with zenoh.open(conf) as session:
+        return run_watch(session, args.fleet, max(0.2, args.interval), args.once, sys.stdout,
+                         stop)

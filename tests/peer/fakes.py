@@ -1,0 +1,77 @@
+"""Small test doubles for the peer: a fake perception and frame builders (tests only)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from codec import EmbeddingMsg, FrameMsg, VoteMsg
+from peer.perception import OwnEmbedding, OwnVote
+
+CAM = np.array([600.0, 600.0, 320.0, 240.0, 640.0, 480.0, 1.0, 12.0], dtype=np.float32)
+
+
+def frame_msg(robot: str, frame: int, humans: list[int], ts: float | None = None) -> FrameMsg:
+    """A frame in which ``robot`` detects ``humans`` (persons) and one desk."""
+    m = len(humans) + 1
+    cls = np.array([0] * len(humans) + [4], dtype=np.int64)
+    box = np.tile(np.array([100, 100, 160, 300], dtype=np.float32), (m, 1))
+    track = np.array([*humans, -1], dtype=np.int64)
+    kp = {h: np.full((17, 3), 0.5, dtype=np.float32) for h in humans}
+    return FrameMsg(robot=robot, frame=frame, ts=time.time() if ts is None else ts,
+                    t=frame / 10.0, pose=np.zeros(3, np.float32), cam=CAM, cls=cls, box=box,
+                    conf=np.full(m, 0.9, np.float32), track=track,
+                    color=np.full((m, 3), 0.5, np.float32), kp=kp, vis=0.5)
+
+
+def emb_msg(robot: str, frame: int, human: int, value: float = 0.1, **kw) -> EmbeddingMsg:
+    return EmbeddingMsg(robot=robot, human=human, frame=frame, ts=time.time(),
+                        emb=np.full(128, value, np.float32), vis=kw.pop("vis", 0.5), **kw)
+
+
+def vote_msg(robot: str, frame: int, human: int, pred: int = 1, conf: float = 0.8,
+             mode: str = "ego") -> VoteMsg:
+    probs = np.full(4, (1 - conf) / 3, np.float32)
+    probs[pred] = conf
+    probs /= probs.sum()
+    return VoteMsg(robot=robot, human=human, frame=frame, ts=time.time(), pred=pred, conf=conf,
+                   vis=0.5, mode=mode, probs=probs)
+
+
+class FakePerception:
+    """Predicts action (number of contributors) % 4, so tests can see who contributed."""
+
+    def __init__(self, robot: str = "r1") -> None:
+        self.robot = robot
+        self.seen: dict[int, set[int]] = {}
+        self.decided: list[tuple[int, int, tuple[str, ...]]] = []
+        self.recorded: list[tuple[int, int, tuple[str, ...]]] = []
+        self.resets = 0
+
+    def embed(self, obs):
+        hs = obs.humans()
+        self.seen[obs.frame] = set(hs)
+        return {h: OwnEmbedding(h, np.full(128, 0.5, np.float32), 0.6) for h in hs}
+
+    def decide(self, frame, human, others):
+        for e in others.values():
+            assert e.shape == (128,) and np.all(np.isfinite(e))
+        self.decided.append((frame, human, tuple(sorted(others))))
+        if human not in self.seen.get(frame, set()):
+            return None
+        n = 1 + len(others)
+        mode = "ego" if n == 1 else f"collective-{min(n, 4)}"
+        probs = np.full(4, 0.1, np.float32)
+        probs[n % 4] = 0.7
+        return OwnVote(human, n % 4, 0.7, 0.6, mode, probs)
+
+    def record(self, frame, human, others):
+        self.recorded.append((frame, human, tuple(sorted(others))))
+
+    def reset(self):
+        self.resets += 1
+        self.seen.clear()
+
+    def versions(self):
+        return {"bank": "fake/1"}

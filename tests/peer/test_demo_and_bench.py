@@ -1,0 +1,47 @@
+"""``swarm demo`` end to end (short), and the codec part of ``swarm bench``."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import pytest
+
+from .procs import PY, ROOT, child_env, free_port
+
+pytestmark = pytest.mark.timeout(120)
+
+
+def test_short_demo_writes_the_summary(bank_path, tmp_path):
+    out = tmp_path / "demo.json"
+    port = free_port()
+    p = subprocess.run(
+        [PY, "-m", "swarm_cli.main", "demo", "--robots", "3", "--seconds", "3", "--drop", "0.3",
+         "--seed", "2", "--port", str(port), "--weights", bank_path, "--json", str(out)],
+        capture_output=True, text=True, timeout=110, env=child_env(), cwd=str(ROOT))
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
+    assert " mode none -> " in p.stdout  # mode changes printed as they happen
+    assert "robot | frames" in p.stdout
+    s = json.loads(out.read_text())
+    for key in ("robots", "agreement", "consensus_acc", "switches", "drop", "seconds"):
+        assert key in s
+    assert s["drop"] == 0.3 and s["seconds"] == 3 and s["frames"] >= 25
+    assert [r["robot"] for r in s["robots"]] == ["r1", "r2", "r3"]
+    for r in s["robots"]:
+        for key in ("frames", "mode_frames", "acc", "consensus_acc", "dropped", "rejected",
+                    "full_view_frames"):
+            assert key in r
+        assert r["frames"] > 0 and r["rejected"] == 0
+    assert sum(r["dropped"] for r in s["robots"]) > 0
+    assert all(v == 0 for v in s["exit_codes"].values()), s["exit_codes"]
+
+
+def test_codec_bench_keys():
+    import argparse
+
+    from peer.bench_net import MEASUREMENTS, measure_codec
+
+    res = measure_codec(argparse.Namespace(iters=100))
+    assert set(res["encode"]) >= {"p50", "p99"} and set(res["decode"]) >= {"p50", "p99"}
+    assert res["encode"]["p50"] > 0
+    assert {"codec_us", "e2e_ms", "zenoh_rtt_ms"} <= set(MEASUREMENTS)

@@ -1,0 +1,120 @@
+"""No-network checks: the sim's FrameObservation -> FrameMsg and the peer's inverse agree;
+the demo's scoring; the CLI flags; the deploy files parse."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codec import decode_frame, decode_truth, encode
+from peer.frames import observation_from_msg
+from peer.scoring import format_table, summarize
+from sim_bridge.bridge import FrameSource, frame_msg, truth_msg
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def world():
+    from sim_bridge.world import World
+
+    return World(scenario=3, num_robots=4, num_humans=2)
+
+
+def test_frame_round_trip_through_the_wire(world):
+    wf = world.reset(seed=3)
+    checked = 0
+    for _ in range(30):
+        for obs in wf.observations:
+            back = observation_from_msg(decode_frame(encode(frame_msg(obs))))
+            assert back.robot == obs.robot and back.frame == obs.frame
+            assert back.t_s == pytest.approx(obs.t_s)
+            assert back.camera == obs.camera or np.allclose(back.camera.as_array(),
+                                                            obs.camera.as_array())
+            np.testing.assert_array_equal(back.classes, obs.classes)
+            np.testing.assert_array_equal(back.tracks, obs.tracks)
+            np.testing.assert_allclose(back.boxes_px, obs.boxes_px, rtol=1e-6)
+            np.testing.assert_allclose(back.pose, obs.pose, rtol=1e-6, atol=1e-6)
+            assert sorted(back.keypoints) == sorted(obs.keypoints)
+            for h in obs.keypoints:
+                np.testing.assert_allclose(back.keypoints[h], obs.keypoints[h], rtol=1e-6)
+            assert back.visibility == pytest.approx(obs.visibility)
+            assert back.humans() == obs.humans()
+            checked += len(obs.classes)
+        wf = world.step()
+    assert checked > 0
+
+
+def test_truth_carries_future_labels(world):
+    src = FrameSource(world, seed=5, lookahead=4)
+    wf, future = src.next()
+    msg = decode_truth(encode(truth_msg(wf.frame, wf.humans, future)))
+    assert msg.frame == 0 and len(msg.humans) == 2
+    for th in msg.humans:
+        assert len(th.future) == 4
+    wf2, _ = src.next()
+    assert wf2.frame == 1
+
+
+def _dec(r, f, pred, seen, mode="collective-2", vote=None):
+    return {"event": "decision", "robot": r, "frame": f, "human": 1, "pred": pred,
+            "seen": seen, "mode": mode if seen else None, "vote": vote, "latency_ms": 5.0}
+
+
+def test_scoring_of_a_tiny_run():
+    truth = {0: {1: 2}, 1: {1: 2}, 2: {1: 3}}
+    events = {
+        "r1": [_dec("r1", 0, 2, True, vote=2), _dec("r1", 1, 2, True, vote=1),
+               _dec("r1", 2, 3, True, vote=3),
+               {"event": "mode", "from": "none", "to": "collective-2"},
+               {"event": "mode", "from": "collective-2", "to": "ego"},
+               {"event": "summary", "final": True, "dropped": 4, "rejected": 1}],
+        "r2": [_dec("r2", 0, 2, True, vote=2), _dec("r2", 1, 1, False),
+               {"event": "summary", "final": True, "dropped": 2, "rejected": 0}],
+    }
+    s = summarize(["r1", "r2"], events, truth, drop=0.3, seconds=0.3)
+    r1, r2 = s["robots"]
+    assert r1["frames"] == 3 and r1["consensus_acc"] == 1
+    assert r1["acc"] == pytest.approx(2 / 3, abs=1e-3)
+    assert r2["frames"] == 2 and r2["decided_share"] == pytest.approx(2 / 3, abs=1e-3)
+    assert r1["mode_frames"] == {"collective-2": 3} and r1["switches"] == 1
+    assert (r1["dropped"], r1["rejected"], r2["dropped"]) == (4, 1, 2)
+    assert s["full_view"]["frames"] == 1 and r1["full_view_collective"] == 1
+    assert s["agreement"] == pytest.approx(0.5, abs=1e-3)  # frame 0 agrees, frame 1 does not
+    assert s["consensus_acc"] == pytest.approx(4 / 5, abs=1e-3)
+    assert "r1" in format_table(s)
+
+
+def test_cli_parsers_have_the_contract_flags():
+    from swarm_cli.main import build_parser
+
+    for argv in (["peer", "--robot", "r1", "--fleet", "f", "--drop", "0.3", "--seed", "2",
+                  "--weights", "w.pt", "--log-json", "--mode", "peer", "--connect", "tcp/a:1",
+                  "--listen", "tcp/b:2", "--config", "c.json5", "--no-multicast-scouting",
+                  "--cfg", "a/b:1"],
+                 ["sim", "--scenario", "2", "--robots", "3", "--humans", "2", "--seconds", "5",
+                  "--seed", "1", "--no-multicast-scouting", "-e", "tcp/127.0.0.1:7447"],
+                 ["demo", "--robots", "4", "--humans", "1", "--scenario", "3", "--seconds",
+                  "30", "--drop", "0.3", "--seed", "1", "--json", "x.json", "--port", "7447"],
+                 ["watch", "--once", "-e", "tcp/127.0.0.1:7447"]):
+        args = build_parser(argv).parse_args(argv)
+        assert callable(args.func), argv
+
+
+def test_deploy_files():
+    import zenoh
+
+    confs = sorted((ROOT / "deploy" / "zenoh").glob("*.json5"))
+    assert {c.name for c in confs} >= {"peer-lan.json5", "peer-router.json5", "loopback.json5"}
+    for c in confs:
+        zenoh.Config.from_file(str(c))  # raises on a bad key or value
+    lan = zenoh.Config.from_file(str(ROOT / "deploy/zenoh/peer-lan.json5"))
+    assert json.loads(lan.get_json("scouting/multicast/enabled")) is True
+    for script in ("lan-netns.sh", "run-local.sh"):
+        subprocess.run(["bash", "-n", str(ROOT / "deploy" / script)], check=True)
+    unit = (ROOT / "deploy/systemd/swarm-peer@.service").read_text()
+    assert "ExecStart=" in unit and "--robot %i" in unit and "KillSignal=SIGINT" in unit
