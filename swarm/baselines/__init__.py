@@ -1,0 +1,1 @@
+"""Baselines of the paper's comparison: constant-velocity model and 1D-CNN + GRU."""

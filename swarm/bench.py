@@ -1,0 +1,127 @@
+"""Micro-benchmarks of a robot's per-frame work (library side; ``swarm bench`` prints them).
+
+``frame_compute`` times, for one robot and one human, the four steps of a frame: build the star
+graph, run the GCN (+ GNN head), run the collective GRU over the window, run the consensus over
+n votes. Each step is timed separately over many repetitions; the total is timed end to end.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+import torch
+
+from swarm.bundle import ModelBank
+from swarm.consensus import SimpleVote, consensus
+from swarm.features import get_extractor
+from swarm.graph import build_graphs, collate
+from swarm.observation import FrameObservation
+
+
+def percentiles_us(samples_s: list[float]) -> dict[str, float]:
+    """p50 / p99 / mean of durations given in seconds, in microseconds."""
+    a = np.asarray(samples_s, dtype=np.float64) * 1e6
+    return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)),
+            "mean": float(a.mean()), "n": len(a)}
+
+
+def time_calls(fn: Callable[[], object], iters: int, warmup: int = 20) -> list[float]:
+    for _ in range(warmup):
+        fn()
+    out = []
+    for _ in range(iters):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+@torch.no_grad()
+def frame_compute(bank: ModelBank, observations: list[FrameObservation], human: int,
+                  iters: int = 500, robots: int = 4) -> dict[str, object]:
+    """Per-frame compute of one robot for one human, in microseconds.
+
+    ``observations`` are frames of one robot that see ``human``; they are cycled through.
+    Returns {"p50", "p99", "mean", "n", "stages": {graph, gcn, gru, consensus}}.
+    """
+    if not observations:
+        raise ValueError("frame_compute needs at least one observation that sees the human")
+    bank.eval()
+    c = bank.config
+    ext = get_extractor(c.extractor)
+    n = min(max(robots, 2), c.n_max)
+    model = bank.collective_for(n)
+    window = torch.zeros(1, c.frames, model.in_dim)
+    rng = np.random.default_rng(0)
+    votes = [SimpleVote(int(rng.integers(4)), float(rng.random()), float(rng.random()))
+             for _ in range(robots)]
+    state = {"i": 0}
+
+    def obs() -> FrameObservation:
+        state["i"] = (state["i"] + 1) % len(observations)
+        return observations[state["i"]]
+
+    def graph() -> object:
+        return build_graphs(obs(), ext, c.edge_decay_m)[human]
+
+    g = graph()
+
+    def gcn() -> object:
+        e = bank.gcn(collate([g]))
+        return bank.gnn_head(e)
+
+    def gru() -> object:
+        return model(window)
+
+    def vote() -> object:
+        return consensus(votes, c.w_v, c.w_c)
+
+    def total() -> object:
+        gg = build_graphs(obs(), ext, c.edge_decay_m)[human]
+        e = bank.gcn(collate([gg]))
+        bank.gnn_head(e)
+        window[0, -1, :c.embed_dim] = e[0]
+        out = model(window)
+        torch.softmax(out[0, 0], -1)
+        return consensus(votes, c.w_v, c.w_c)
+
+    stages = {name: percentiles_us(time_calls(fn, iters))
+              for name, fn in (("graph", graph), ("gcn", gcn), ("gru", gru),
+                               ("consensus", vote))}
+    res: dict[str, object] = percentiles_us(time_calls(total, iters))
+    res["stages"] = stages
+    res["mode"] = f"collective-{n}"
+    res["threads"] = torch.get_num_threads()
+    return res
+
+
+def synthetic_observations(count: int = 32, objects: int = 9, seed: int = 0
+                           ) -> list[FrameObservation]:
+    """Frames with one human (id 1) and ``objects`` random boxes below the horizon, for when
+    no simulator is at hand: the cost of a frame depends on the node count, not the scene."""
+    from swarm.classes import NUM_KEYPOINTS
+    from swarm.observation import CameraModel
+
+    rng = np.random.default_rng(seed)
+    cam = CameraModel(268.5, 268.5, 320.0, 240.0, 640, 480, 1.1, 16.0)
+    out = []
+    for f in range(count):
+        m = 1 + objects
+        x1 = rng.uniform(0, 560, m)
+        y1 = rng.uniform(150, 300, m)
+        boxes = np.stack([x1, y1, x1 + rng.uniform(20, 80, m), y1 + rng.uniform(30, 170, m)], 1)
+        cls = np.concatenate([[0], rng.integers(1, 11, objects)]).astype(np.int64)
+        kp = np.zeros((NUM_KEYPOINTS, 3), np.float32)
+        kp[:, 0] = rng.uniform(boxes[0, 0], boxes[0, 2], NUM_KEYPOINTS)
+        kp[:, 1] = rng.uniform(boxes[0, 1], boxes[0, 3], NUM_KEYPOINTS)
+        kp[:, 2] = 0.9
+        out.append(FrameObservation(
+            robot="r1", frame=f, t_s=f / 10, pose=np.array([1.0, 2.0, 0.3], np.float32),
+            camera=cam, classes=cls, boxes_px=boxes.astype(np.float32),
+            confs=rng.uniform(0.5, 0.95, m).astype(np.float32),
+            tracks=np.concatenate([[1], -np.ones(objects)]).astype(np.int64),
+            colors=rng.uniform(0, 1, (m, 3)).astype(np.float32), keypoints={1: kp},
+            visibility=0.5))
+    return out

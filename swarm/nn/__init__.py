@@ -1,0 +1,1 @@
+"""Neural building blocks: the GCN spatial block and the GRU temporal block."""

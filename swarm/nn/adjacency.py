@@ -1,0 +1,41 @@
+r"""The symmetrically normalised adjacency of a GCN layer.
+
+Given a weighted, undirected graph as ``edge_index`` (2, E) with both directions listed and
+``edge_weight`` (E,), this builds
+
+.. math::
+    \hat{A} = \tilde{D}^{-1/2} (A + I) \tilde{D}^{-1/2}, \qquad
+    \tilde{D}_{ii} = \sum_j (A + I)_{ij} = 1 + \sum_j A_{ij},
+
+as a sparse COO tensor of shape (N, N): entry
+:math:`\hat{A}_{ij} = \tilde{A}_{ij} / \sqrt{\tilde{D}_{ii} \tilde{D}_{jj}}`.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def normalized_adjacency(edge_index: torch.Tensor, edge_weight: torch.Tensor | None,
+                         num_nodes: int) -> torch.Tensor:
+    """Sparse (num_nodes, num_nodes) :math:`\\hat{A}`; ``edge_weight`` None means all ones."""
+    edge_index = edge_index.to(torch.long)
+    if edge_weight is None:
+        edge_weight = torch.ones(edge_index.shape[1], dtype=torch.float32)
+    loops = torch.arange(num_nodes, dtype=torch.long)
+    row = torch.cat([edge_index[0], loops])
+    col = torch.cat([edge_index[1], loops])
+    w = torch.cat([edge_weight.to(torch.float32), torch.ones(num_nodes, dtype=torch.float32)])
+    deg = torch.zeros(num_nodes, dtype=torch.float32).index_add_(0, row, w)
+    inv_sqrt = deg.clamp_min(1e-12).rsqrt()
+    norm = inv_sqrt[row] * w * inv_sqrt[col]
+    adj = torch.sparse_coo_tensor(torch.stack([row, col]), norm, (num_nodes, num_nodes),
+                                  check_invariants=False)
+    return adj.coalesce()
+
+
+def dense_normalized_adjacency(adj: torch.Tensor) -> torch.Tensor:
+    """Dense twin of :func:`normalized_adjacency` for a dense (N, N) weighted A (tests, docs)."""
+    a = adj.to(torch.float32) + torch.eye(adj.shape[0])
+    inv_sqrt = a.sum(dim=1).rsqrt()
+    return inv_sqrt[:, None] * a * inv_sqrt[None, :]

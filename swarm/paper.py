@@ -1,0 +1,23 @@
+"""The paper's reported accuracies (percent), to print beside ours. Source: MISSION.md."""
+
+from __future__ import annotations
+
+# Table 1, per scenario: GNN, ego t, ego [1, n], collective t, collective [1, n], consensus.
+SCENARIOS: dict[int, dict[str, float]] = {
+    1: {"gnn": 71.21, "ego_t": 84.2, "ego_h": 80.5, "collective_t": 92.80,
+        "collective_h": 90.30, "consensus": 90.3},
+    2: {"gnn": 73.40, "ego_t": 82.45, "ego_h": 79.82, "collective_t": 91.83,
+        "collective_h": 91.02, "consensus": 89.33},
+    3: {"gnn": 70.73, "ego_t": 77.7, "ego_h": 73.5, "collective_t": 88.87,
+        "collective_h": 88.1, "consensus": 88.5, "cvm": 66.1, "cnn1d": 63.31},
+}
+
+# Model comparison on scenario 3 (2 s window at 10 Hz), accuracy at frame t.
+BASELINES: list[tuple[str, str, float]] = [
+    ("GNN", "gnn", 70.73),
+    ("Ego-GRU", "ego_t", 77.7),
+    ("Collective-GRU", "collective_t", 88.87),
+    ("CVM", "cvm", 66.1),
+    ("1D-CNN", "cnn1d", 63.31),
+    ("Collective-GRU + Consensus", "consensus", 88.5),
+]

@@ -1,0 +1,202 @@
+"""The per-robot online pipeline: one frame in, embeddings out; peers' embeddings in, a vote out.
+
+Both the offline evaluator's reference loop and the Zenoh peer drive a robot through this class,
+so a networked run computes what an in-process run computes. Per frame:
+
+1. ``embed(obs)``: build the star graph of every human the robot sees, run the GCN (one batch)
+   and the GNN head; remember the embedding and keypoints in that human's window history.
+   Publish ``HumanFrame.embedding`` to the peers.
+2. ``decide(human, frame, peer_embeddings)``: record the mean of the peer embeddings that
+   arrived for this frame (the history keeps what arrived then), and, if the robot sees the
+   human at this frame, run the ego-GRU (no peer embedding) or the collective-GRU for
+   n = 1 + k robots (k peer embeddings, n capped at n_max) over the window. Returns the
+   :class:`Vote` to publish, or None when the robot does not see the human (it does not vote).
+3. The swarm's decision is :func:`swarm.consensus.consensus` over the votes a robot has.
+
+Call ``decide`` for every human known to the swarm in each frame, even unseen ones, so that the
+peers' embeddings of frames the robot missed still enter its later windows.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from swarm.bundle import ModelBank
+from swarm.features import get_extractor
+from swarm.graph import build_graphs, collate
+from swarm.keypoints import KEYPOINT_DIM, observation_keypoints
+from swarm.nn.temporal import confidence
+from swarm.observation import FrameObservation
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class HumanFrame:
+    """What a robot computed for one human in one frame.
+
+    embedding (128,) float32, keypoints (34,) float32, gnn_probs (4,) float32; visibility is
+    the robot's visibility ratio in that frame.
+    """
+
+    human: int
+    frame: int
+    embedding: np.ndarray
+    keypoints: np.ndarray
+    visibility: float
+    gnn_probs: np.ndarray
+
+    @property
+    def gnn_pred(self) -> int:
+        return int(np.argmax(self.gnn_probs))
+
+
+@dataclass
+class Vote:
+    """A robot's prediction for one human at one frame.
+
+    pred: action at frame t; conf: max softmax of the frame-t head; vis: visibility ratio;
+    mode: "ego" or "collective-<n>"; probs (4,) float32 frame-t distribution;
+    forecast (H,) int64 predicted actions for frames t+1..t+H.
+    """
+
+    pred: int
+    conf: float
+    vis: float
+    mode: str
+    probs: np.ndarray
+    forecast: np.ndarray
+    robot: str = ""
+    human: int = -1
+    frame: int = -1
+
+
+@dataclass
+class _Slot:
+    """History of one frame for one human: own features (None if unseen) and the peers' mean."""
+
+    embedding: np.ndarray | None = None
+    keypoints: np.ndarray | None = None
+    peer_mean: np.ndarray | None = None
+    visibility: float = 0.0
+
+
+def mode_name(n_robots: int, n_max: int) -> str:
+    """ "ego" for one robot, else "collective-<min(n, n_max)>"."""
+    return "ego" if n_robots <= 1 else f"collective-{min(n_robots, n_max)}"
+
+
+class RobotPerception:
+    """Online perception of one robot (see the module docstring)."""
+
+    def __init__(self, bank: ModelBank, robot: str) -> None:
+        self.bank = bank.eval()
+        self.robot = robot
+        self.config = bank.config
+        self.window = bank.config.window
+        self.extractor = get_extractor(bank.config.extractor)
+        self._history: dict[int, dict[int, _Slot]] = {}
+        self._latest = -1
+
+    # -- frame in ----------------------------------------------------------------------------
+
+    @torch.no_grad()
+    def embed(self, obs: FrameObservation) -> dict[int, HumanFrame]:
+        """Embed every human seen in ``obs``; updates the window history."""
+        if obs.robot != self.robot:
+            raise ValueError(f"observation of {obs.robot!r} given to robot {self.robot!r}")
+        graphs = build_graphs(obs, self.extractor, self.config.edge_decay_m)
+        self._advance(obs.frame)
+        if not graphs:
+            return {}
+        humans = sorted(graphs)
+        emb = self.bank.gcn(collate([graphs[h] for h in humans]))
+        probs = torch.softmax(self.bank.gnn_head(emb), dim=-1).numpy()
+        emb_np = emb.numpy()
+        out: dict[int, HumanFrame] = {}
+        for i, h in enumerate(humans):
+            kp = observation_keypoints(obs, h)
+            slot = self._slot(h, obs.frame)
+            slot.embedding, slot.keypoints = emb_np[i].copy(), kp
+            slot.visibility = float(obs.visibility)
+            out[h] = HumanFrame(h, obs.frame, emb_np[i].copy(), kp, float(obs.visibility),
+                                probs[i])
+        return out
+
+    # -- peers in, vote out ------------------------------------------------------------------
+
+    def record_peers(self, human: int, frame: int,
+                     peer_embeddings: Mapping[str, np.ndarray]) -> int:
+        """Store the mean of the peers' embeddings for (human, frame); returns their count."""
+        embs = [np.asarray(e, dtype=np.float32) for r, e in peer_embeddings.items()
+                if r != self.robot]
+        for e in embs:
+            if e.shape != (self.config.embed_dim,) or not np.all(np.isfinite(e)):
+                raise ValueError(f"peer embedding of shape {e.shape} or non-finite")
+        self._advance(frame)
+        slot = self._slot(human, frame)
+        slot.peer_mean = np.mean(np.stack(embs), axis=0).astype(np.float32) if embs else None
+        return len(embs)
+
+    @torch.no_grad()
+    def decide(self, human: int, frame: int,
+               peer_embeddings: Mapping[str, np.ndarray]) -> Vote | None:
+        """The robot's vote for ``human`` at ``frame``, None if it does not see the human."""
+        k = self.record_peers(human, frame, peer_embeddings)
+        hist = self._history.get(human, {})
+        now = hist.get(frame)
+        if now is None or now.embedding is None:
+            return None
+        n = 1 + k
+        mode = mode_name(n, self.config.n_max)
+        x = self.window_input(human, frame, collective=n > 1)
+        model = self.bank.ego if n == 1 else self.bank.collective_for(n)
+        logits = model(torch.from_numpy(x)[None])[0]
+        pred, conf, probs = confidence(logits[:1])
+        forecast = logits[1:].argmax(-1).numpy().astype(np.int64)
+        return Vote(int(pred[0]), float(conf[0]), now.visibility, mode, probs[0].numpy(),
+                    forecast, self.robot, human, frame)
+
+    def window_input(self, human: int, frame: int, collective: bool) -> np.ndarray:
+        """(F, 162) ego or (F, 290) collective input for the window ending at ``frame``."""
+        d = self.config.embed_dim
+        hist = self._history.get(human, {})
+        rows = []
+        for off in self.window.offsets:
+            s = hist.get(frame + int(off))
+            own = np.zeros(d + KEYPOINT_DIM, dtype=np.float32)
+            if s is not None and s.embedding is not None:
+                own[:d], own[d:] = s.embedding, s.keypoints
+            if collective:
+                peer = s.peer_mean if s is not None and s.peer_mean is not None else np.zeros(
+                    d, np.float32)
+                own = np.concatenate([own, peer])
+            rows.append(own)
+        return np.stack(rows).astype(np.float32)
+
+    # -- history -----------------------------------------------------------------------------
+
+    def _slot(self, human: int, frame: int) -> _Slot:
+        return self._history.setdefault(human, {}).setdefault(frame, _Slot())
+
+    def _advance(self, frame: int) -> None:
+        """Forget frames that no window ending at or after ``frame`` can reach."""
+        if frame <= self._latest:
+            return
+        self._latest = frame
+        oldest = frame - self.window.span
+        for h in list(self._history):
+            slots = self._history[h]
+            for f in [f for f in slots if f < oldest]:
+                del slots[f]
+            if not slots:
+                del self._history[h]
+
+    def reset(self) -> None:
+        self._history.clear()
+        self._latest = -1

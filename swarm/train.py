@@ -1,0 +1,333 @@
+"""Training of a model bank, stage by stage.
+
+1. GCN + GNN head on single frames: cross-entropy on the frame's action, plus an auxiliary
+   regression of the human's floor position from the embedding (it keeps the geometry in the
+   128 numbers that the GRUs later read motion from; the auxiliary head is not shipped).
+2. Embeddings of every robot-frame with the GCN frozen, then the ego-GRU and one collective-GRU
+   per robot count n = 2..n_max on observation windows (:mod:`swarm.peer_sampling` chooses the
+   peers), loss = CE(frame t) + ``forecast_weight`` * mean CE(frames t+1..t+H).
+3. The 1D-CNN baseline on the human node features; the CVM horizon picked on training data.
+
+Every stage uses Adam and early stopping on the validation split's accuracy at frame t. One seed
+drives all of it: numpy Generators and torch's generator are spawned from it per stage.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from swarm.baselines.cvm import ConstantVelocityModel, CVMConfig
+from swarm.bundle import ModelBank
+from swarm.config import BankConfig
+from swarm.data.episode import Episode
+from swarm.data.tensors import EpisodeTensors, tensorize
+from swarm.data.windows import IGNORE_LABEL, WindowSet
+from swarm.embedding import embed_episode, embed_packed
+from swarm.features import WORLD_SCALE_M, get_extractor
+from swarm.graph import PackedGraphs
+from swarm.nn.temporal import WindowGRU
+from swarm.peer_sampling import fixed_peer_mask, sample_peer_mask
+from swarm.training_loop import FitConfig, FitReport, fit
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    seed: int = 0
+    gcn_epochs: int = 25
+    gru_epochs: int = 30
+    cnn_epochs: int = 20
+    gcn_batch_graphs: int = 512
+    gru_batch_windows: int = 512
+    lr: float = 3e-3
+    weight_decay: float = 1e-5
+    patience_epochs: int = 3
+    # Weight of the auxiliary position regression in stage 1 (0 disables it).
+    gcn_aux_pos_weight: float = 0.5
+    # Weight of reconstructing the human node's input features from the embedding: keeps in
+    # the embedding what the GRUs need but the per-frame label does not (viewing ray, range).
+    gcn_aux_recon_weight: float = 0.5
+    # Weight of the forecast frames' mean CE relative to frame t's.
+    forecast_weight: float = 1.0
+    # Packet loss seen in training: per-window peer drop probability ~ U(0, peer_drop_max).
+    peer_drop_max: float = 0.4
+    # Chance that a robot not seeing the human at t still contributes on past frames.
+    peer_extra_prob: float = 0.5
+    # Caps the steps per epoch so that a large data set costs bounded time per epoch.
+    max_steps_per_epoch: int | None = 200
+    # Wall-clock budget of all stages together, seconds (None: no cap), shared out by
+    # STAGE_SHARES; the GRUs get most of it because they gain the most from more epochs.
+    budget_s: float | None = 540.0
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        if min(self.gcn_epochs, self.gru_epochs, self.cnn_epochs) < 1:
+            raise ValueError("epochs must be >= 1")
+        if not 0.0 <= self.peer_drop_max < 1.0 or not 0.0 <= self.peer_extra_prob <= 1.0:
+            raise ValueError("peer_drop_max must be in [0, 1), peer_extra_prob in [0, 1]")
+        if self.forecast_weight < 0 or self.gcn_aux_pos_weight < 0:
+            raise ValueError("loss weights must be >= 0")
+
+    def fit_config(self, epochs: int, batch: int, desc: str, share: float) -> FitConfig:
+        budget = None if self.budget_s is None else self.budget_s * share
+        return FitConfig(epochs=epochs, batch_size=batch, lr=self.lr,
+                         weight_decay=self.weight_decay, patience_epochs=self.patience_epochs,
+                         max_steps_per_epoch=self.max_steps_per_epoch,
+                         time_budget_s=budget, progress=self.progress, desc=desc)
+
+
+# Share of TrainConfig.budget_s per stage; "collective" is split evenly over n = 2..n_max.
+STAGE_SHARES: dict[str, float] = {"gcn": 0.10, "ego": 0.26, "collective": 0.50, "cnn1d": 0.14}
+
+
+@dataclass
+class Prepared:
+    """Tensorised episodes of one split with their frozen-GCN embeddings (after stage 1)."""
+
+    tensors: list[EpisodeTensors]
+    windows: WindowSet | None = None
+
+
+def _rng(seed: int, stage: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([seed, stage]))
+
+
+def _torch_seed(seed: int, stage: int) -> None:
+    torch.manual_seed(int(np.random.SeedSequence([seed, stage, 1]).generate_state(1)[0]))
+
+
+def prepare(episodes: Sequence[Episode], config: BankConfig) -> list[EpisodeTensors]:
+    extractor = get_extractor(config.extractor)
+    return [tensorize(ep, extractor, config.edge_decay_m) for ep in episodes]
+
+
+# -- stage 1: GCN ----------------------------------------------------------------------------
+
+def _graph_table(tensors: Sequence[EpisodeTensors]) -> tuple[PackedGraphs, np.ndarray,
+                                                             np.ndarray]:
+    """All seen graphs with their labels (G,) and true positions (G, 2)/WORLD_SCALE_M."""
+    packs, labels, pos = [], [], []
+    for et in tensors:
+        r, t, h = np.nonzero(et.seen)
+        order = np.argsort(et.graph_index[r, t, h])
+        r, t, h = r[order], t[order], h[order]
+        packs.append(et.graphs)
+        labels.append(et.label[t, h])
+        pos.append(et.truth_pos[t, h] / WORLD_SCALE_M)
+    return (PackedGraphs.concat(packs), np.concatenate(labels).astype(np.int64),
+            np.concatenate(pos).astype(np.float32))
+
+
+def train_gcn(bank: ModelBank, train: Sequence[EpisodeTensors], val: Sequence[EpisodeTensors],
+              cfg: TrainConfig) -> FitReport:
+    _torch_seed(cfg.seed, 1)
+    rng = _rng(cfg.seed, 1)
+    g_tr, y_tr, p_tr = _graph_table(train)
+    g_va, y_va, _ = _graph_table(val)
+    aux = nn.Linear(bank.config.embed_dim, 2)
+    recon = nn.Linear(bank.config.embed_dim, bank.config.feat_dim)
+    y_tr_t, p_tr_t = torch.from_numpy(y_tr), torch.from_numpy(p_tr)
+    model = nn.ModuleList([bank.gcn, bank.gnn_head, aux, recon])
+
+    def loss_fn(idx: np.ndarray, _rng: np.random.Generator) -> torch.Tensor:
+        batch = g_tr.batch(idx)
+        emb = bank.gcn(batch)
+        loss = F.cross_entropy(bank.gnn_head(emb), y_tr_t[idx])
+        if cfg.gcn_aux_pos_weight > 0:
+            loss = loss + cfg.gcn_aux_pos_weight * F.mse_loss(aux(emb), p_tr_t[idx])
+        if cfg.gcn_aux_recon_weight > 0:
+            loss = loss + cfg.gcn_aux_recon_weight * F.mse_loss(recon(emb),
+                                                                batch.x[batch.center])
+        return loss
+
+    def val_fn() -> float:
+        _, logits = embed_packed(bank.gcn, bank.gnn_head, g_va)
+        return float(np.mean(logits.argmax(-1) == y_va)) if len(y_va) else 0.0
+
+    log.info("stage 1: GCN on %d graphs (%d val)", len(y_tr), len(y_va))
+    return fit(model, len(y_tr), loss_fn, val_fn,
+               cfg.fit_config(cfg.gcn_epochs, cfg.gcn_batch_graphs, "gcn",
+                              STAGE_SHARES["gcn"]), rng)
+
+
+# -- stage 2: GRUs ---------------------------------------------------------------------------
+
+def build_windows(bank: ModelBank, tensors: Sequence[EpisodeTensors]) -> WindowSet:
+    """Frozen-GCN embeddings of every robot-frame, packed for window gathering."""
+    embs = [embed_episode(bank.gcn, bank.gnn_head, et)[0] for et in tensors]
+    c = bank.config
+    return WindowSet.build(embs, [et.kp for et in tensors], [et.human_feat for et in tensors],
+                           [et.seen for et in tensors], [et.label for et in tensors],
+                           [et.vis for et in tensors], c.window.offsets, c.horizon_frames)
+
+
+def window_loss(logits: torch.Tensor, y: torch.Tensor, forecast_weight: float) -> torch.Tensor:
+    """logits (B, 1+H, A), y (B, 1+H) -> CE(t) + w * mean CE(t+1..t+H)."""
+    loss = F.cross_entropy(logits[:, 0], y[:, 0])
+    if logits.shape[1] > 1 and forecast_weight > 0 and bool((y[:, 1:] != IGNORE_LABEL).any()):
+        loss = loss + forecast_weight * F.cross_entropy(
+            logits[:, 1:].reshape(-1, logits.shape[-1]), y[:, 1:].reshape(-1),
+            ignore_index=IGNORE_LABEL)
+    return loss
+
+
+@torch.no_grad()
+def _accuracy_t(model: nn.Module, x: torch.Tensor, y: np.ndarray, batch: int = 4096) -> float:
+    if len(y) == 0:
+        return 0.0
+    preds = [model(x[a:a + batch])[:, 0].argmax(-1).numpy() for a in range(0, len(y), batch)]
+    return float(np.mean(np.concatenate(preds) == y))
+
+
+def train_ego(bank: ModelBank, tr: WindowSet, va: WindowSet, cfg: TrainConfig) -> FitReport:
+    _torch_seed(cfg.seed, 2)
+    rng = _rng(cfg.seed, 2)
+    tgt, vtgt = tr.targets(), va.targets()
+    x_va, y_va = va.ego_input(vtgt), va.labels(vtgt)[:, 0]
+
+    def loss_fn(idx: np.ndarray, _r: np.random.Generator) -> torch.Tensor:
+        b = tgt[idx]
+        return window_loss(bank.ego(tr.ego_input(b)), torch.from_numpy(tr.labels(b)),
+                           cfg.forecast_weight)
+
+    log.info("stage 2: ego-GRU on %d windows (%d val)", len(tgt), len(vtgt))
+    return fit(bank.ego, len(tgt), loss_fn, lambda: _accuracy_t(bank.ego, x_va, y_va),
+               cfg.fit_config(cfg.gru_epochs, cfg.gru_batch_windows, "ego",
+                              STAGE_SHARES["ego"]), rng)
+
+
+def _collective_targets(ws: WindowSet, n: int) -> tuple[np.ndarray, int]:
+    """Targets with >= n - 1 seeing peers at t; falls back to the largest count available."""
+    tgt = ws.targets()
+    if len(tgt) == 0:
+        return tgt, n
+    cnt = ws.peers_seen_now(tgt).sum(axis=1)
+    need = min(n - 1, int(cnt.max()))
+    if need < n - 1:
+        log.warning("collective-%d: no window has %d seeing peers; training on %d", n, n - 1,
+                    need)
+    return tgt[cnt >= max(need, 1)], need + 1
+
+
+def train_collective(bank: ModelBank, n: int, tr: WindowSet, va: WindowSet,
+                     cfg: TrainConfig, warm_start: WindowGRU | None = None) -> FitReport:
+    _torch_seed(cfg.seed, 10 + n)
+    rng = _rng(cfg.seed, 10 + n)
+    model = bank.collective_for(n)
+    if warm_start is not None:
+        model.init_from(warm_start)
+    tgt, n_eff = _collective_targets(tr, n)
+    vtgt, vn = _collective_targets(va, n)
+    if len(tgt) == 0:
+        log.warning("collective-%d: no training windows", n)
+        return FitReport()
+    frames = len(tr.offsets)
+    vmask = fixed_peer_mask(va.peers_seen_now(vtgt), vn, frames, _rng(cfg.seed, 100 + n))
+    x_va, y_va = va.collective_input(vtgt, vmask), va.labels(vtgt)[:, 0]
+    r_ids = np.arange(tr.r_max)[None, :]
+
+    def loss_fn(idx: np.ndarray, r: np.random.Generator) -> torch.Tensor:
+        b = tgt[idx]
+        valid = r_ids < tr.shapes[b[:, 0], 0][:, None]
+        mask = sample_peer_mask(tr.peers_seen_now(b), valid, b[:, 1], n_eff, frames, r,
+                                cfg.peer_extra_prob, cfg.peer_drop_max)
+        return window_loss(model(tr.collective_input(b, mask)), torch.from_numpy(tr.labels(b)),
+                           cfg.forecast_weight)
+
+    log.info("stage 2: collective-%d on %d windows (%d val)", n, len(tgt), len(vtgt))
+    return fit(model, len(tgt), loss_fn, lambda: _accuracy_t(model, x_va, y_va),
+               cfg.fit_config(cfg.gru_epochs, cfg.gru_batch_windows, f"collective-{n}",
+                              STAGE_SHARES["collective"] / len(bank.config.robot_counts)), rng)
+
+
+# -- stage 3: baselines ----------------------------------------------------------------------
+
+def train_cnn1d(bank: ModelBank, tr: WindowSet, va: WindowSet, cfg: TrainConfig) -> FitReport:
+    _torch_seed(cfg.seed, 3)
+    rng = _rng(cfg.seed, 3)
+    tgt, vtgt = tr.targets(), va.targets()
+    x_va, y_va = va.feat_input(vtgt), va.labels(vtgt)[:, 0]
+    y_tr = torch.from_numpy(tr.labels(tgt)[:, 0])
+
+    def loss_fn(idx: np.ndarray, _r: np.random.Generator) -> torch.Tensor:
+        return F.cross_entropy(bank.cnn1d(tr.feat_input(tgt[idx])), y_tr[idx])
+
+    @torch.no_grad()
+    def val_fn() -> float:
+        if len(y_va) == 0:
+            return 0.0
+        p = [bank.cnn1d(x_va[a:a + 4096]).argmax(-1).numpy() for a in range(0, len(y_va), 4096)]
+        return float(np.mean(np.concatenate(p) == y_va))
+
+    log.info("stage 3: 1D-CNN on %d windows", len(tgt))
+    return fit(bank.cnn1d, len(tgt), loss_fn, val_fn,
+               cfg.fit_config(cfg.cnn_epochs, cfg.gru_batch_windows, "cnn1d",
+                              STAGE_SHARES["cnn1d"]), rng)
+
+
+def fit_cvm(bank: ModelBank, train: Sequence[EpisodeTensors]) -> dict[float, float]:
+    """Choose the CVM extrapolation horizon on the training episodes."""
+    cvm = ConstantVelocityModel(bank.cvm)
+    meas, labels, stations = [], [], []
+    for et in train:
+        R, T, H = et.shape
+        meas.append(et.head_xy.transpose(0, 2, 1, 3).reshape(R * H, T, 2))
+        labels.append(np.tile(et.label.T, (R, 1)))
+        stations.append(et.stations)
+    best, scores = cvm.fit_horizon(meas, labels, stations)
+    bank.cvm = CVMConfig(**{**asdict(bank.cvm), "horizon_s": best})
+    log.info("CVM horizon %.1f s (train accuracy %.3f)", best, scores[best])
+    return scores
+
+
+# -- all stages ------------------------------------------------------------------------------
+
+def train_bank(train_eps: Sequence[Episode], val_eps: Sequence[Episode],
+               config: BankConfig | None = None, cfg: TrainConfig | None = None,
+               meta: dict[str, Any] | None = None) -> ModelBank:
+    """Train every model of a bank on ``train_eps``, early-stopping on ``val_eps``."""
+    config = config or BankConfig()
+    cfg = cfg or TrainConfig()
+    if not train_eps or not val_eps:
+        raise ValueError("training needs at least one train and one val episode")
+    t0 = time.perf_counter()
+    _torch_seed(cfg.seed, 0)
+    bank = ModelBank(config, CVMConfig(fps=config.fps))
+    tr, va = prepare(train_eps, config), prepare(val_eps, config)
+    t_prep = time.perf_counter() - t0
+    reports: dict[str, Any] = {}
+    reports["gcn"] = train_gcn(bank, tr, va, cfg)
+    ws_tr, ws_va = build_windows(bank, tr), build_windows(bank, va)
+    reports["ego"] = train_ego(bank, ws_tr, ws_va, cfg)
+    # Each collective model starts from the previous one (collective-2 from the ego model).
+    prev: WindowGRU = bank.ego
+    for n in config.robot_counts:
+        reports[f"collective-{n}"] = train_collective(bank, n, ws_tr, ws_va, cfg, prev)
+        prev = bank.collective_for(n)
+    reports["cnn1d"] = train_cnn1d(bank, ws_tr, ws_va, cfg)
+    cvm_scores = fit_cvm(bank, tr)
+    bank.eval()
+    bank.meta = {
+        **(meta or {}),
+        "seed": cfg.seed,
+        "train_config": asdict(cfg),
+        "train_episodes": len(train_eps),
+        "val_episodes": len(val_eps),
+        "val_accuracy_t": {k: float(r.best_score) for k, r in reports.items()},
+        "epochs": {k: int(r.epochs) for k, r in reports.items()},
+        "cvm_train_accuracy": {str(k): float(v) for k, v in cvm_scores.items()},
+        "prepare_s": round(t_prep, 1),
+        "train_s": round(time.perf_counter() - t0, 1),
+    }
+    log.info("trained bank in %.0f s", time.perf_counter() - t0)
+    return bank

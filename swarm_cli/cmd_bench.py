@@ -1,0 +1,100 @@
+"""``swarm bench``: how long a robot's work takes, as JSON-friendly numbers.
+
+Measurements are functions in :data:`MEASUREMENTS` (name -> fn(args) -> dict); each becomes a
+top-level key of the JSON. ``frame_compute_us`` is the per-frame compute of one robot for one
+human (graph, GCN, GRU over the window, consensus). Other modules add theirs by appending to
+:data:`MEASUREMENTS` (or with ``--only``, pick some).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+log = logging.getLogger("swarm.bench")
+
+
+def _observations(robots: int, seed: int) -> tuple[list[Any], int, str]:
+    """Frames of one robot that see one human: from the simulator if present, else synthetic."""
+    from swarm.bench import synthetic_observations
+
+    try:
+        from sim_bridge.dataset import generate_episodes
+        from sim_bridge.episodes import EpisodeSpec
+    except ImportError:
+        return synthetic_observations(), 1, "synthetic"
+    spec = EpisodeSpec(scenario=3, robots=robots, humans=1, seconds=30.0)
+    ep = generate_episodes(spec, 1, seed=seed, workers=1)[0]
+    seen = ep.human_seen()[:, :, 0]
+    r = int(seen.sum(axis=1).argmax())
+    obs = [ep.observation(r, f) for f in range(seen.shape[1]) if seen[r, f]][:200]
+    return obs, ep.humans[0], "sim_bridge scenario 3"
+
+
+def measure_frame_compute(args: argparse.Namespace) -> dict[str, Any]:
+    import torch
+
+    from swarm.bench import frame_compute
+    from swarm.bundle import ModelBank
+
+    torch.set_num_threads(args.threads)
+    bank = ModelBank.load(args.weights)
+    obs, human, source = _observations(args.robots, args.seed)
+    res = frame_compute(bank, obs, human, iters=args.iters, robots=args.robots)
+    res["source"] = source
+    return res
+
+
+# Name -> measurement. Keys of the JSON; extend with more functions of the same signature.
+MEASUREMENTS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
+    "frame_compute_us": measure_frame_compute,
+}
+
+# The network part (codec_us, e2e_ms, zenoh_rtt_ms) lives in peer/bench_net.py.
+try:
+    from peer.bench_net import MEASUREMENTS as _NETWORK_MEASUREMENTS
+except ImportError:  # pragma: no cover - a build without the peer package
+    _NETWORK_MEASUREMENTS = {}
+MEASUREMENTS.update(_NETWORK_MEASUREMENTS)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("bench", help="time a robot's per-frame work",
+                              description="Micro-benchmarks; p50/p99 in microseconds.")
+    p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write results here")
+    p.add_argument("--weights", default=None, help="model bank (default: packaged)")
+    p.add_argument("--iters", type=int, default=1000, help="timed repetitions per step")
+    p.add_argument("--robots", type=int, default=4, help="robots in the swarm")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (a peer uses 1)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--only", nargs="*", default=None, metavar="NAME",
+                   help=f"run only these measurements ({', '.join(MEASUREMENTS)})")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    names = args.only or list(MEASUREMENTS)
+    unknown = [n for n in names if n not in MEASUREMENTS]
+    if unknown:
+        print(f"unknown measurement(s): {', '.join(unknown)}", file=sys.stderr)
+        return 2
+    results: dict[str, Any] = {}
+    for name in names:
+        results[name] = MEASUREMENTS[name](args)
+    print("| measurement | p50 (us) | p99 (us) |")
+    print("|---|---|---|")
+    for name, r in results.items():
+        if isinstance(r, dict) and "p50" in r:
+            print(f"| {name} | {r['p50']:.0f} | {r['p99']:.0f} |")
+        for stage, s in (r.get("stages", {}) if isinstance(r, dict) else {}).items():
+            print(f"| {name}.{stage} | {s['p50']:.0f} | {s['p99']:.0f} |")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=2))
+        log.info("wrote %s", args.json)
+    return 0

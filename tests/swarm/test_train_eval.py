@@ -1,0 +1,41 @@
+import math
+
+import numpy as np
+import pytest
+
+from swarm.evaluate import METRICS, evaluate, predict_episode
+from swarm.peer_sampling import sample_peer_mask
+from swarm.train import TrainConfig, train_bank
+from tests.swarm.conftest import TINY
+
+
+def test_evaluate_reports_every_metric(tiny_bank, episodes):
+    res = evaluate(tiny_bank, episodes["test"])
+    for m in METRICS:
+        assert m in res
+        assert math.isnan(res[m]) or 0.0 <= res[m] <= 1.0
+    assert res["robot_frames"] > 0 and res["collective_frames"] > 0
+    p = predict_episode(tiny_bank, episodes["test"][0])
+    assert np.all((p.vote >= 0) == p.seen)
+    assert np.all(p.collective[..., 0][p.n_robots >= 2] >= 0)
+
+
+def test_training_is_reproducible(episodes):
+    cfg = TrainConfig(seed=5, gcn_epochs=1, gru_epochs=1, cnn_epochs=1, max_steps_per_epoch=2,
+                      progress=False)
+    a = train_bank(episodes["train"][:2], episodes["val"], TINY, cfg)
+    b = train_bank(episodes["train"][:2], episodes["val"], TINY, cfg)
+    for (k, x), (_, y) in zip(a.state_dict().items(), b.state_dict().items(), strict=True):
+        assert np.array_equal(x.numpy(), y.numpy()), k
+
+
+def test_peer_mask_has_exactly_n_minus_1_peers_at_t():
+    rng = np.random.default_rng(0)
+    seen = np.array([[False, True, True, True], [True, False, True, False]])
+    valid = np.ones((2, 4), bool)
+    m = sample_peer_mask(seen, valid, np.array([0, 1]), 3, 5, rng)
+    assert m.shape == (2, 4, 5)
+    assert np.all((m[:, :, -1] & seen).sum(axis=1) == 2)
+    assert not m[0, 0].any() and not m[1, 1].any()  # never the own robot
+    with pytest.raises(ValueError):
+        sample_peer_mask(seen, valid, np.array([0, 1]), 4, 5, rng)
