@@ -21,16 +21,33 @@ class EpisodeSpec:
     humans: int = 1
     seconds: float = 60.0
     layout: str = "default"
-    # Image-quality knob of the detector (1 = clean); the noise study lowers it.
+    # Image-quality knob of the geometric detector (1 = clean).
     quality: float = 1.0
+    # "geometric" (default) or "pixels": detection from rendered camera images (docs/camera.md)
+    detector: str = "geometric"
+    # Camera damage for the pixel detector: Gaussian blur kernel (odd px, 0 = none) and white
+    # noise standard deviation in 8-bit intensity units.
+    blur_kernel_px: int = 0
+    noise_std_8bit: float = 0.0
 
     def __post_init__(self) -> None:
         if self.seconds <= 0:
             raise ValueError("seconds must be positive")
+        if self.detector not in ("geometric", "pixels"):
+            raise ValueError(f"detector must be 'geometric' or 'pixels', got {self.detector!r}")
+        if self.detector == "geometric" and (self.blur_kernel_px or self.noise_std_8bit):
+            raise ValueError("blur and noise damage camera images: use detector='pixels' "
+                             "(the geometric detector has the quality knob)")
 
     def world(self) -> World:
-        return World(self.scenario, self.robots, self.humans, self.layout,
-                     DetectorConfig(quality=self.quality))
+        if self.detector == "geometric":
+            return World(self.scenario, self.robots, self.humans, self.layout,
+                         DetectorConfig(quality=self.quality))
+        from sim_bridge.degrade import DegradeConfig
+
+        return World(self.scenario, self.robots, self.humans, self.layout, detector="pixels",
+                     degrade=DegradeConfig(blur_kernel_px=self.blur_kernel_px,
+                                           noise_std_8bit=self.noise_std_8bit))
 
 
 def episode_seeds(seed: int, episodes: int) -> list[int]:
@@ -83,10 +100,17 @@ def frames_to_episode(world: World, frames: list[WorldFrame], seed: int) -> Epis
         "floor_m": list(layout.floor_m), "quality": world.detector_cfg.quality,
         "robots_move": world.cfg.robots_move,
     }
+    if world.detector_kind != "geometric" and world.rig is not None:
+        dmg = world.rig.damage_of(world.robot_ids[0])
+        meta.update(detector=world.detector_kind, blur=dmg.blur_kernel_px,
+                    noise=dmg.noise_std_8bit, motion_blur=dmg.motion_blur_px,
+                    jpeg_quality=dmg.jpeg_quality)
     cat = np.concatenate
     return Episode(
         meta=meta, pose=pose,
-        camera=np.stack([r.camera.as_array() for r in world.robots]).astype(np.float32),
+        # The camera of the images the detections are in (the rendered size for pixels).
+        camera=np.stack([o.camera.as_array() for o in frames[0].observations]
+                        ).astype(np.float32),
         visibility=vis,
         det_rf=cat(det_rf).astype(np.int32).reshape(-1, 2),
         det_cls=cat(det_cls).astype(np.int16),

@@ -4,11 +4,19 @@
 ``WorldFrame``: every robot's FrameObservation and the ground truth. One seed reaches every
 random generator through ``np.random.SeedSequence``: workers, robots and each robot's detector
 draw from their own streams, so adding a robot does not change what the workers do.
+
+Two detectors: ``"geometric"`` (default, ``sim_bridge.detector``) works on the world itself;
+``"pixels"`` renders every robot's camera image (``render``), damages it (``degrade``) and
+detects from the image alone (``sim_bridge.pixels``, docs/camera.md). Rendering draws from its
+own seed streams, spawned after the others, so the geometric output of a seed never changes.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,9 +25,16 @@ from sim_bridge.humans import DT_S, Human, HumanState
 from sim_bridge.layout import Layout, load_layout
 from sim_bridge.occlusion import Occluders
 from sim_bridge.planner import OccupancyGrid
-from sim_bridge.robots import ROBOT_HEIGHT_M, ROBOT_RADIUS_M, Robot
+from sim_bridge.robots import DEFAULT_CAMERA, ROBOT_HEIGHT_M, ROBOT_RADIUS_M, Robot
 from sim_bridge.scenarios import ScenarioConfig, scenario_config
 from swarm.observation import FrameObservation
+
+if TYPE_CHECKING:
+    from sim_bridge.degrade import DegradeConfig
+    from sim_bridge.pixels.model import PixelModel
+    from sim_bridge.render import RenderConfig
+
+DETECTORS = ("geometric", "pixels")
 
 FPS = 10.0
 HUMAN_RADIUS_M = 0.25
@@ -33,14 +48,27 @@ class WorldFrame:
     t_s: float
     observations: list[FrameObservation]
     humans: list[HumanState]
+    # What each robot's camera delivered this frame (BGR uint8, after degradation), in robot
+    # order; None unless the world renders (pixel detector, or a RenderConfig given).
+    images: list[np.ndarray] | None = None
 
 
 class World:
-    """One factory floor with ``num_robots`` robots and ``num_humans`` workers."""
+    """One factory floor with ``num_robots`` robots and ``num_humans`` workers.
+
+    ``detector`` is a ``DetectorConfig`` (geometric detector), or the name ``"geometric"`` or
+    ``"pixels"``. ``render`` (a ``RenderConfig``) makes the world draw camera images even for
+    the geometric detector (to save them); ``degrade`` damages them, every camera alike or per
+    robot id (``{"r1": DegradeConfig(...)}``, the others clean); ``pixel_model`` is the fitted
+    pixel detector (default: the shipped one).
+    """
 
     def __init__(self, scenario: int | ScenarioConfig = 3, num_robots: int = 4,
                  num_humans: int = 1, layout: Layout | str = "default",
-                 detector: DetectorConfig | None = None) -> None:
+                 detector: DetectorConfig | str | None = None,
+                 render: RenderConfig | None = None,
+                 degrade: DegradeConfig | Mapping[str, DegradeConfig] | None = None,
+                 pixel_model: PixelModel | str | Path | None = None) -> None:
         self.cfg = scenario if isinstance(scenario, ScenarioConfig) else scenario_config(scenario)
         self.layout = layout if isinstance(layout, Layout) else load_layout(layout)
         if not 1 <= num_robots <= len(self.layout.robots):
@@ -50,7 +78,17 @@ class World:
             raise ValueError(f"1..8 humans, asked for {num_humans}")
         self.num_robots = num_robots
         self.num_humans = num_humans
-        self.detector_cfg = detector or DetectorConfig()
+        if isinstance(detector, str):
+            if detector not in DETECTORS:
+                raise ValueError(f"detector must be one of {DETECTORS}, got {detector!r}")
+            self.detector_kind = detector
+            self.detector_cfg = DetectorConfig()
+        else:
+            self.detector_kind = "geometric"
+            self.detector_cfg = detector or DetectorConfig()
+        if degrade is not None and render is None and self.detector_kind == "geometric":
+            raise ValueError("degrade needs rendered images: give render=RenderConfig() or "
+                             "detector='pixels'")
         self.obstacles = self.layout.obstacles if self.cfg.obstacles else ()
         furniture = [o.footprint() for o in self.layout.objects]
         walls = [o.footprint() for o in self.obstacles]
@@ -64,6 +102,10 @@ class World:
             [o.z_m + o.size_m[2] for o in self.layout.objects],
             [-1] * len(walls) + list(range(len(self.layout.objects))))
         self.detector = GeometricDetector(self.layout.objects, self.detector_cfg, num_humans)
+        self.rig = None
+        self.pixel_detector = None
+        if render is not None or self.detector_kind == "pixels":
+            self._build_camera_path(render, degrade, pixel_model)
         self.robot_ids = [r.id for r in self.layout.robots[:num_robots]]
         self.frame = 0
         self._seeded = False
@@ -81,6 +123,8 @@ class World:
                        for p, r in zip(self.layout.robots[:self.num_robots], r_rngs,
                                        strict=True)]
         self.det_rngs = [np.random.default_rng(s) for s in det_ss.spawn(self.num_robots)]
+        if self.rig is not None:
+            self.rig.reset(ss.spawn(1)[0], self.num_robots)
         self.frame = 0
         self._seeded = True
         return self._observe()
@@ -101,6 +145,21 @@ class World:
 
     def _observe(self) -> WorldFrame:
         states = [h.state() for h in self.humans]
+        t = self.frame * DT_S
+        self._last_states = states
+        images = None if self.rig is None else self.rig.capture(self.robots, states).images
+        if self.pixel_detector is not None and images is not None:
+            obs = [self.pixel_detector.detect(r.id, self.frame, t, r.pose, self.rig.camera, img)
+                   for r, img in zip(self.robots, images, strict=True)]
+        else:
+            obs = self.geometric_observations()
+        self._last_obs = obs
+        return WorldFrame(self.frame, t, obs, states, images)
+
+    def geometric_observations(self) -> list[FrameObservation]:
+        """What the geometric detector reports of the current frame (with a pixel detector
+        too: comparing both on the same frames is how the pixel detector is scored)."""
+        states = self._last_states
         dynamic = Occluders.from_polygons(
             [r.footprint() for r in self.robots] + [_square(s.xy, HUMAN_RADIUS_M) for s in states],
             [ROBOT_HEIGHT_M] * len(self.robots) + [s.height_m for s in states],
@@ -112,8 +171,24 @@ class World:
             occ = self.static_occluders.concat(_without_owner(dynamic, 2000 + i))
             obs.append(self.detector.detect(r.id, self.frame, t, r.pose, r.camera, states, occ,
                                             self.det_rngs[i]))
-        self._last_obs, self._last_states = obs, states
-        return WorldFrame(self.frame, t, obs, states)
+        return obs
+
+    def _build_camera_path(self, render: RenderConfig | None,
+                           degrade: DegradeConfig | Mapping[str, DegradeConfig] | None,
+                           pixel_model: PixelModel | str | Path | None) -> None:
+        # Imported here: the geometric world needs none of the image machinery.
+        from sim_bridge.camera_rig import CameraRig
+        from sim_bridge.degrade import DegradeConfig
+        from sim_bridge.pixels.detector import PixelDetector
+        from sim_bridge.pixels.model import load_model
+        from sim_bridge.render import RenderConfig
+
+        self.rig = CameraRig(self.layout, self.obstacles, render or RenderConfig(),
+                             degrade or DegradeConfig(), DEFAULT_CAMERA)
+        if self.detector_kind == "pixels":
+            model = pixel_model if not isinstance(pixel_model, str | Path | None) \
+                else load_model(pixel_model)
+            self.pixel_detector = PixelDetector(model, self.num_humans)
 
 
 def _square(xy: np.ndarray, r: float) -> np.ndarray:

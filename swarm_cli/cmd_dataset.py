@@ -23,7 +23,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--layout", default="default", help="shipped layout name or a JSON path")
     p.add_argument("--quality", type=float, default=1.0,
-                   help="detector image quality in (0, 1]; 1 is a clean image")
+                   help="geometric detector image quality in (0, 1]; 1 is a clean image")
+    p.add_argument("--detector", choices=("geometric", "pixels"), default="geometric",
+                   help="geometric: detections from the world (default); pixels: rendered "
+                        "camera images and detection from the image alone (docs/camera.md)")
+    p.add_argument("--blur", type=int, default=0, metavar="K",
+                   help="with --detector pixels: Gaussian blur kernel, odd px (0 = none)")
+    p.add_argument("--noise", type=float, default=0.0, metavar="S",
+                   help="with --detector pixels: white noise std, 8-bit intensity units")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default 2)")
     p.add_argument("--out", type=Path, help="directory to write the data set to")
     p.add_argument("--preview", type=Path, help="draw the first episode top-down into this PNG")
@@ -48,8 +55,18 @@ def run(args: argparse.Namespace) -> int:
         print("swarm dataset: give --out DIR (and/or --preview PNG), or --stats DIR",
               file=sys.stderr)
         return 2
-    spec = EpisodeSpec(scenario=args.scenario, robots=args.robots, humans=args.humans,
-                       seconds=args.seconds, layout=args.layout, quality=args.quality)
+    try:
+        spec = EpisodeSpec(scenario=args.scenario, robots=args.robots, humans=args.humans,
+                           seconds=args.seconds, layout=args.layout, quality=args.quality,
+                           detector=args.detector, blur_kernel_px=args.blur,
+                           noise_std_8bit=args.noise)
+        if spec.detector == "pixels":
+            from sim_bridge.degrade import DegradeConfig
+
+            DegradeConfig(blur_kernel_px=args.blur, noise_std_8bit=args.noise)
+    except ValueError as e:
+        print(f"swarm dataset: {e}", file=sys.stderr)
+        return 2
     if args.out is not None:
         out = generate_dataset(args.out, spec, args.episodes, args.seed, workers=args.workers)
         log.info("wrote %d episodes to %s", args.episodes, out)
