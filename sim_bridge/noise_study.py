@@ -49,7 +49,7 @@ class NoiseLevel:
 # Clean to nearly blind, chosen (docs/camera.md) so that failed detections rise about like the
 # paper's 28% -> 51% -> 72% -> 95% on its static 3-robot set-up.
 NOISE_LEVELS: tuple[NoiseLevel, ...] = (
-    NoiseLevel(0, 0.0), NoiseLevel(3, 40.0), NoiseLevel(3, 80.0), NoiseLevel(3, 130.0))
+    NoiseLevel(0, 0.0), NoiseLevel(3, 70.0), NoiseLevel(3, 90.0), NoiseLevel(3, 170.0))
 
 
 def measure_detection(level: NoiseLevel, scenario: int = 2, robots: int = 3, seed: int = 0,
