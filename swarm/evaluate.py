@@ -14,7 +14,8 @@ Accuracies, pooled over episodes (a robot only votes on frames in which it sees 
 - ``vote_t``: the robot's vote in its active mode (collective, else ego), all robot-frames.
 - ``consensus``: :func:`swarm.consensus.consensus` over the frame's votes, per (frame, human)
   with at least one vote (without loss every robot holds the same votes).
-- ``cvm``, ``cnn1d``: the baselines, per robot-frame that sees the human.
+- ``cvm``, ``cnn1d``: the baselines, per robot-frame that sees the human; ``cvm_tuned`` the
+  CVM with the extrapolation horizon that scored best on training data.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from swarm.features import get_extractor
 from swarm.nn.temporal import confidence
 
 METRICS = ("gnn", "ego_t", "ego_h", "collective_t", "collective_h", "vote_t", "consensus",
-           "cvm", "cnn1d")
+           "cvm", "cvm_tuned", "cnn1d")
 
 
 @dataclass
@@ -61,6 +62,7 @@ class EpisodePredictions:
     cvm: np.ndarray
     cnn1d: np.ndarray
     scenario: int = 0
+    cvm_tuned: np.ndarray | None = None  # None: the bank has no tuned horizon (same as cvm)
 
 
 @torch.no_grad()
@@ -116,10 +118,16 @@ def predict_episode(bank: ModelBank, ep: Episode | EpisodeTensors) -> EpisodePre
         cons[ti, hi] = consensus(votes, c.w_v, c.w_c).pred
     cvm_model = ConstantVelocityModel(bank.cvm)
     meas = et.head_xy.transpose(0, 2, 1, 3).reshape(R * H, T, 2)
-    cvm = cvm_model.predict(meas, et.stations).reshape(R, H, T).transpose(0, 2, 1)
-    cvm = np.where(et.seen, cvm, -1)
+
+    def run_cvm(horizon_s: float | None) -> np.ndarray:
+        pred = cvm_model.predict(meas, et.stations, horizon_s)
+        return np.where(et.seen, pred.reshape(R, H, T).transpose(0, 2, 1), -1)
+
+    cvm = run_cvm(None)
+    tuned = bank.cvm.tuned_horizon_s
+    cvm_tuned = cvm if tuned is None else run_cvm(tuned)
     return EpisodePredictions(et.label, et.seen, gnn, ego, coll, nrob, vote, conf, vis, cons,
-                              cvm, cnn, et.scenario)
+                              cvm, cnn, et.scenario, cvm_tuned)
 
 
 def _future_labels(label: np.ndarray, horizon: int) -> tuple[np.ndarray, np.ndarray]:
@@ -156,6 +164,8 @@ def accuracy_counts(p: EpisodePredictions) -> dict[str, tuple[int, int]]:
     has = p.consensus >= 0
     out["consensus"] = cnt(p.consensus, has, p.label)
     out["cvm"] = cnt(p.cvm, s & (p.cvm >= 0), y)
+    tuned = p.cvm if p.cvm_tuned is None else p.cvm_tuned
+    out["cvm_tuned"] = cnt(tuned, s & (tuned >= 0), y)
     out["cnn1d"] = cnt(p.cnn1d, s, y)
     return out
 

@@ -125,6 +125,25 @@ class SimpleNodeFeatures(BasicNodeFeatures):
         return np.concatenate([base, extra], axis=1)
 
 
+class RelationalNodeFeatures(SimpleNodeFeatures):
+    """Simple features without the human's own world position, F = 63.
+
+    Where the worker is on the floor then reaches the embedding only through the graph: the
+    object nodes carry their world position and their offset to the worker, and the GCN's
+    message passing combines the two. A frame without any object in view locates the worker
+    in the robot's frame only (range, bearing, viewing ray), which is what peers add. The
+    1D-CNN baseline, which reads the human node alone, gets no world position either.
+    """
+
+    name = "relational"
+
+    def __call__(self, obs: FrameObservation, nodes: np.ndarray,
+                 floor: FloorPoints) -> np.ndarray:
+        out = super().__call__(obs, nodes, floor)
+        out[0, WORLD_XY] = 0.0
+        return out
+
+
 # Column slices of the features, for code that reads them back (baselines, tests).
 WORLD_XY = slice(NUM_CLASSES + 8, NUM_CLASSES + 10)
 OFFSET = slice(NUM_CLASSES + 10, NUM_CLASSES + 13)
@@ -134,6 +153,7 @@ KEYPOINTS = slice(BasicNodeFeatures.dim + 2, SimpleNodeFeatures.dim)
 _REGISTRY: dict[str, Callable[[], NodeFeatureExtractor]] = {
     "simple": SimpleNodeFeatures,
     "basic": BasicNodeFeatures,
+    "relational": RelationalNodeFeatures,
 }
 
 

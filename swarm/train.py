@@ -276,7 +276,9 @@ def train_cnn1d(bank: ModelBank, tr: WindowSet, va: WindowSet, cfg: TrainConfig)
 
 
 def fit_cvm(bank: ModelBank, train: Sequence[EpisodeTensors]) -> dict[float, float]:
-    """Choose the CVM extrapolation horizon on the training episodes."""
+    """Set the CVM's horizon to the models' forecast horizon (the paper's set-up) and record,
+    as ``tuned_horizon_s``, the horizon that scores best on the training episodes: evaluation
+    reports that stronger variant too (``cvm_tuned``)."""
     cvm = ConstantVelocityModel(bank.cvm)
     meas, labels, stations = [], [], []
     for et in train:
@@ -285,8 +287,10 @@ def fit_cvm(bank: ModelBank, train: Sequence[EpisodeTensors]) -> dict[float, flo
         labels.append(np.tile(et.label.T, (R, 1)))
         stations.append(et.stations)
     best, scores = cvm.fit_horizon(meas, labels, stations)
-    bank.cvm = CVMConfig(**{**asdict(bank.cvm), "horizon_s": best})
-    log.info("CVM horizon %.1f s (train accuracy %.3f)", best, scores[best])
+    paper = bank.config.horizon_frames / bank.config.fps
+    bank.cvm = CVMConfig(**{**asdict(bank.cvm), "horizon_s": paper, "tuned_horizon_s": best})
+    log.info("CVM horizon %.1f s, tuned %.1f s (train accuracy %.3f)", paper, best,
+             scores[best])
     return scores
 
 

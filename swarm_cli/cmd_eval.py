@@ -107,6 +107,8 @@ def run_baselines(args: argparse.Namespace) -> int:
         print("|---|---|---|---|")
         for i, (name, key, ref) in enumerate(paper.BASELINES, 1):
             print(f"| {i} | {name} | {_pct(row.get(key))} | {ref:.2f} |")
+        # Not in the paper: the CVM with the horizon that scored best on training data.
+        print(f"| - | CVM, horizon tuned on training data | {_pct(row.get('cvm_tuned'))} | - |")
     _write(args, {"rows": rows, "seed": args.seed, "episodes": args.episodes,
                   "robots": args.robots, "humans": args.humans})
     return 0

@@ -60,6 +60,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--frames", type=int, default=10)
     p.add_argument("--horizon-frames", type=int, default=10)
     p.add_argument("--gru-hidden", type=int, default=None, help="GRU state size")
+    p.add_argument("--extractor", default=None,
+                   help="node feature extractor registered in swarm.features")
     p.add_argument("--budget-s", type=float, default=None,
                    help="wall-clock cap of all training stages together (default 540)")
     p.add_argument("--workers", type=int, default=None, help="simulator worker processes")
@@ -116,6 +118,11 @@ def run(args: argparse.Namespace) -> int:
     extra: dict[str, Any] = {}
     if args.gru_hidden:
         extra["gru_hidden_dim"] = args.gru_hidden
+    if args.extractor:
+        from swarm.features import get_extractor
+
+        extra["extractor"] = args.extractor
+        extra["feat_dim"] = get_extractor(args.extractor).dim
     config = BankConfig(n_max=args.n_max, window_s=args.window_s, frames=args.frames,
                         horizon_frames=args.horizon_frames, **extra)
     tcfg: dict[str, Any] = {"seed": args.seed, "progress": not args.no_progress}

@@ -11,7 +11,8 @@ filter with state :math:`s = (x, y, \dot x, \dot y)` and
 
 (:math:`Q` the white-acceleration model with density :math:`q`) tracks it. The velocity averaged
 over the last 12 filtered states, :math:`\bar v`, extrapolates the position
-:math:`\hat p = p_k + \tau \bar v` by the horizon :math:`\tau` (chosen on training data), and the
+:math:`\hat p = p_k + \tau \bar v` by the horizon :math:`\tau` (the models' forecast horizon,
+1 s; a horizon tuned on training data gives the stronger ``cvm_tuned`` variant), and the
 prediction is the station whose work spot is nearest to :math:`\hat p`. The filter coasts over
 short gaps and restarts after ``max_gap_frames`` unseen frames.
 """
@@ -36,7 +37,12 @@ class CVMConfig:
     fps: float = 10.0
     # The paper averages the velocity over 12 past states.
     history_states: int = 12
-    horizon_s: float = 2.0
+    # Extrapolation horizon. Training sets it to the models' forecast horizon (1 s: frames
+    # t+1..t+10), as the paper forecasts over the same horizon as its GRUs.
+    horizon_s: float = 1.0
+    # The horizon that scored best on training data (None: not fitted), for the stronger
+    # tuned variant that evaluation reports beside the paper's.
+    tuned_horizon_s: float | None = None
     # White-acceleration density: walkers change speed by ~1 m/s within a second or two.
     process_noise_mps2: float = 1.0
     # Spread of a monocular flat-floor fix at a few metres of range.
@@ -45,6 +51,8 @@ class CVMConfig:
     max_gap_frames: int = 10
 
     def __post_init__(self) -> None:
+        if self.tuned_horizon_s is not None and self.tuned_horizon_s < 0:
+            raise ValueError(f"invalid CVMConfig {self}")
         if self.fps <= 0 or self.history_states < 1 or self.horizon_s < 0:
             raise ValueError(f"invalid CVMConfig {self}")
         if self.process_noise_mps2 <= 0 or self.meas_noise_m <= 0 or self.max_gap_frames < 0:

@@ -87,3 +87,17 @@ def test_simple_extends_basic(obs_two_humans):
                                    rtol=1e-5)
         np.testing.assert_array_equal(g.x[0, KEYPOINTS], observation_keypoints(obs, h))
         assert np.all(g.x[1:, KEYPOINTS] == 0)
+
+
+def test_relational_hides_only_the_humans_world_position(obs_two_humans):
+    from swarm.features import WORLD_XY
+
+    obs = obs_two_humans
+    simple = build_graphs(obs, get_extractor("simple"))
+    rel = build_graphs(obs, get_extractor("relational"))
+    for h, g in rel.items():
+        s = simple[h].x
+        assert np.all(g.x[0, WORLD_XY] == 0) and np.any(s[0, WORLD_XY] != 0)
+        np.testing.assert_array_equal(np.delete(g.x, WORLD_XY, axis=1),
+                                      np.delete(s, WORLD_XY, axis=1))
+        np.testing.assert_array_equal(g.x[1:], s[1:])

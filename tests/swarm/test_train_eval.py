@@ -39,3 +39,13 @@ def test_peer_mask_has_exactly_n_minus_1_peers_at_t():
     assert not m[0, 0].any() and not m[1, 1].any()  # never the own robot
     with pytest.raises(ValueError):
         sample_peer_mask(seen, valid, np.array([0, 1]), 4, 5, rng)
+
+
+def test_cvm_horizon_is_the_forecast_horizon_and_tuned_is_reported(episodes):
+    cfg = TrainConfig(seed=1, gcn_epochs=1, gru_epochs=1, cnn_epochs=1, max_steps_per_epoch=1,
+                      progress=False)
+    bank = train_bank(episodes["train"][:2], episodes["val"], TINY, cfg)
+    assert bank.cvm.horizon_s == pytest.approx(TINY.horizon_frames / TINY.fps)
+    assert bank.cvm.tuned_horizon_s is not None
+    res = evaluate(bank, episodes["test"])
+    assert 0.0 <= res["cvm_tuned"] <= 1.0
