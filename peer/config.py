@@ -9,6 +9,7 @@ from codec import ID_PATTERN
 
 # Robot and fleet ids become single key-expression chunks (the codec's ID_PATTERN).
 _ID = re.compile(ID_PATTERN)
+DETECTORS = ("geometric", "pixels")
 
 
 def valid_id(text: str) -> bool:
@@ -43,6 +44,9 @@ class PeerConfig:
     log_rate_per_s: float = 1.0
     # Torch threads for inference: several peers share a small machine.
     torch_threads: int = 1
+    # The detector that produces this robot's frames ("geometric" | "pixels"): the peer does no
+    # detection itself, it picks the bank trained for those detections (docs/camera.md).
+    detector: str = "geometric"
 
     def __post_init__(self) -> None:
         if not valid_id(self.robot):
@@ -70,6 +74,8 @@ class PeerConfig:
             raise ValueError("log_rate_per_s must be > 0")
         if int(self.torch_threads) < 1:
             raise ValueError("torch_threads must be >= 1")
+        if self.detector not in DETECTORS:
+            raise ValueError(f"detector must be one of {DETECTORS}, got {self.detector!r}")
 
     @property
     def deadline_s(self) -> float:

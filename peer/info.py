@@ -15,6 +15,7 @@ Any Zenoh tool can read it (``z_get -s 'swarm/default/robot/*/info'``). Keys:
   mode_frames, switches          frames decided per mode, mode changes
   rx, tx                         messages taken in / published, per kind
   latency_ms                     frame publication -> decision, {p50, p99, n}
+  detector                       what produces this robot's frames (picks the bank)
   drop, deadline_ms, vote_deadline_ms, uptime_s, queries
 """
 
@@ -43,6 +44,7 @@ def build_info(engine: Any, zid: str | None = None, queries: int = 0) -> dict[st
         **engine.counters(),
         "votes": {str(h): v for h, v in sorted(engine.last_vote.items())},
         "decisions": {str(h): d for h, d in sorted(engine.last_decision.items())},
+        "detector": cfg.detector,
         "drop": cfg.drop,
         "deadline_ms": cfg.deadline_ms,
         "vote_deadline_ms": cfg.vote_deadline_ms,

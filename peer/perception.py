@@ -11,6 +11,7 @@ windows), ``reset`` on a new episode. Tests plug in small fakes; production uses
 from __future__ import annotations
 
 import hashlib
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -18,6 +19,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from swarm.observation import FrameObservation
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -53,14 +56,25 @@ class Perception(Protocol):
 class RuntimePerception:
     """:class:`Perception` over ``swarm.runtime.RobotPerception`` and a model bank file."""
 
-    def __init__(self, robot: str, weights: str | None = None, torch_threads: int = 1) -> None:
+    def __init__(self, robot: str, weights: str | None = None, torch_threads: int = 1,
+                 detector: str = "geometric") -> None:
         import torch
 
-        from swarm.bundle import BANK_VERSION, ModelBank, default_weights_path
+        from swarm.bundle import BANK_VERSION, ModelBank, detector_weights_path
         from swarm.runtime import RobotPerception
 
         torch.set_num_threads(max(1, int(torch_threads)))
-        path = Path(weights) if weights else default_weights_path()
+        # An explicit bank wins; else the bank trained for the detector that feeds this robot
+        # (swarm/weights/<detector>.pt), falling back to default.pt (geometric detections).
+        own = True
+        if weights:
+            path = Path(weights)
+        else:
+            path, own = detector_weights_path(detector)
+            if not own and detector != "geometric":
+                log.warning("%s: no bank trained for the %s detector at %s; using %s "
+                            "(trained on geometric detections)", robot, detector,
+                            path.with_name(f"{detector}.pt"), path.name)
         self.bank = ModelBank.load(path)
         self.rp = RobotPerception(self.bank, robot)
         digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
@@ -68,6 +82,10 @@ class RuntimePerception:
         self._versions: dict[str, Any] = {
             "bank": BANK_VERSION,
             "weights": path.name,
+            "detector": detector,
+            # Whether the bank was picked for that detector (False: the default-bank fallback;
+            # an explicit --weights counts as chosen for it).
+            "detector_bank": own or detector == "geometric",
             "sha256": digest,
             "n_max": int(self.bank.config.n_max),
             "extractor": self.bank.config.extractor,

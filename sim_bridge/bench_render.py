@@ -20,6 +20,8 @@ from sim_bridge.robots import DEFAULT_CAMERA
 from sim_bridge.world import World
 
 BUDGET_US = 25_000.0
+# One tick of the world at 10 Hz: every robot's render + detection must fit in it.
+TICK_BUDGET_US = 100_000.0
 
 
 def _stats(us: list[float]) -> dict[str, float]:
@@ -31,16 +33,19 @@ def _stats(us: list[float]) -> dict[str, float]:
 def bench_render(frames: int = 50, robots: int = 4, scenario: int = 2, seed: int = 0,
                  render: RenderConfig | None = None) -> dict[str, Any]:
     """Microseconds per robot-frame for rendering and for pixel detection (p50, p99, mean);
-    ``keeps_up`` says whether p50 of both together is within the 10 Hz, 4-robot budget."""
+    ``keeps_up`` says whether p50 of both together is within the 10 Hz, 4-robot budget;
+    ``tick_us`` is the sum over the robots of one tick (what the sim bridge does in series
+    every 100 ms), ``tick_keeps_up_p50`` / ``_p99`` compare it with the 100 ms tick."""
     w = World(scenario, robots)
     w.reset(seed=seed)
     rig = CameraRig(w.layout, w.obstacles, render or RenderConfig(), DegradeConfig(),
                     DEFAULT_CAMERA)
     rig.reset(np.random.SeedSequence(seed), robots)
     det = PixelDetector(num_humans_in_scene=w.num_humans)
-    render_us, detect_us, total_us = [], [], []
+    render_us, detect_us, total_us, tick_us = [], [], [], []
     for _ in range(frames):
         w.step()
+        tick = 0.0
         states = [h.state() for h in w.humans]
         for r in w.robots:
             others = [o.footprint() for o in w.robots if o is not r]
@@ -52,8 +57,15 @@ def bench_render(frames: int = 50, robots: int = 4, scenario: int = 2, seed: int
             render_us.append((t1 - t0) / 1e3)
             detect_us.append((t2 - t1) / 1e3)
             total_us.append((t2 - t0) / 1e3)
+            tick += (t2 - t0) / 1e3
+        tick_us.append(tick)
     total = _stats(total_us)
-    return {"robot_frames": len(total_us),
+    tick = _stats(tick_us)
+    return {"robot_frames": len(total_us), "robots": robots,
             "image_px": [rig.camera.width_px, rig.camera.height_px],
             "render_us": _stats(render_us), "pixel_detect_us": _stats(detect_us),
-            "total_us": total, "budget_us": BUDGET_US, "keeps_up": total["p50"] < BUDGET_US}
+            "total_us": total, "budget_us": BUDGET_US, "keeps_up": total["p50"] < BUDGET_US,
+            # All robots' render + detection of one tick, one core, against the 100 ms tick.
+            "tick_us": tick, "tick_budget_us": TICK_BUDGET_US,
+            "tick_keeps_up_p50": tick["p50"] < TICK_BUDGET_US,
+            "tick_keeps_up_p99": tick["p99"] < TICK_BUDGET_US}

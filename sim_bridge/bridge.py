@@ -82,12 +82,40 @@ class BridgeConfig:
     # Wait (at most wait_s) for this many robot liveliness tokens before the first frame.
     wait_robots: int = 0
     wait_s: float = 30.0
+    # What turns the world into detections, and the camera damage (docs/camera.md):
+    # "geometric" or "pixels"; blur and noise only with "pixels"; degrade_robots () = all.
+    detector: str = "geometric"
+    blur_kernel_px: int = 0
+    noise_std_8bit: float = 0.0
+    degrade_robots: tuple[str, ...] = ()
+    # Write every robot's camera image of every save_every-th frame under this directory
+    # (DIR/<robot>/frame_<n>.png), at most save_max images in all (disks do not fill).
+    save_images_dir: str | None = None
+    save_every: int = 10
+    save_max: int = 1000
 
     def __post_init__(self) -> None:
         if self.rate_hz <= 0 or self.seconds <= 0:
             raise ValueError("rate_hz and seconds must be positive")
         if self.lookahead < 0:
             raise ValueError("lookahead must be >= 0")
+        if self.save_every < 1 or self.save_max < 0:
+            raise ValueError("save_every must be >= 1 and save_max >= 0")
+        self.degrade_robots = tuple(self.degrade_robots)
+        self.episode_spec()  # validates detector and damage
+
+    def episode_spec(self):
+        from sim_bridge.episodes import EpisodeSpec
+
+        return EpisodeSpec(scenario=self.scenario, robots=self.robots, humans=self.humans,
+                           seconds=self.seconds, layout=self.layout, detector=self.detector,
+                           blur_kernel_px=self.blur_kernel_px,
+                           noise_std_8bit=self.noise_std_8bit,
+                           degrade_robots=self.degrade_robots)
+
+    def world(self):
+        """The world this bridge publishes (renders images when they are to be saved)."""
+        return self.episode_spec().world(render_images=self.save_images_dir is not None)
 
 
 class FrameSource:
@@ -132,11 +160,14 @@ def wait_for_robots(session, fleet: str, n: int, timeout_s: float,
 def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
                on_frame: Callable[[int], None] | None = None) -> int:
     """Publish ``cfg.seconds`` of the world at ``cfg.rate_hz``; returns the frames published."""
-    from sim_bridge.world import World
-
     stop = stop or threading.Event()
-    world = World(scenario=cfg.scenario, num_robots=cfg.robots, num_humans=cfg.humans,
-                  layout=cfg.layout)
+    world = cfg.world()
+    log.info("sim: detector %s%s", cfg.detector,
+             f", blur {cfg.blur_kernel_px} noise {cfg.noise_std_8bit:g} on "
+             f"{list(cfg.degrade_robots) or 'every robot'}"
+             if cfg.blur_kernel_px or cfg.noise_std_8bit else "")
+    saver = ImageSaver(cfg.save_images_dir, cfg.save_every, cfg.save_max) \
+        if cfg.save_images_dir is not None else None
     source = FrameSource(world, cfg.seed, cfg.lookahead)
     # express: each frame leaves at once instead of waiting to be batched with others.
     pubs = {r: session.declare_publisher(frame_key(cfg.fleet, r), express=True)
@@ -167,10 +198,36 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
             pubs[m.robot].put(encode(dataclasses.replace(m, ts=time.time())))
         truth_pub.put(encode(truth_msg(wf.frame, wf.humans, future)))
         published += 1
+        if saver is not None:
+            saver.offer(wf)
         if on_frame is not None:
             on_frame(wf.frame)
     # Let the last frame leave the transmission queues before the session closes.
     stop.wait(0.3)
     for p in [*pubs.values(), truth_pub]:
         p.undeclare()
+    if saver is not None:
+        log.info("sim: wrote %d camera images under %s", saver.written, cfg.save_images_dir)
     return published
+
+
+class ImageSaver:
+    """Saves every robot's image of every ``every``-th frame, at most ``max_images``."""
+
+    def __init__(self, out_dir: str, every: int, max_images: int) -> None:
+        self.out_dir, self.every, self.max_images = out_dir, every, max_images
+        self.written = 0
+        self.capped = False
+
+    def offer(self, wf) -> None:
+        from sim_bridge.frame_images import save_frame_images
+
+        if wf.frame % self.every or wf.images is None:
+            return
+        if self.written + len(wf.images) > self.max_images:
+            if not self.capped:
+                log.warning("sim: %d images saved, the --save-max cap: no more",
+                            self.written)
+                self.capped = True
+            return
+        self.written += len(save_frame_images(wf, self.out_dir))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -10,6 +11,9 @@ from sim_bridge.detector import DetectorConfig
 from sim_bridge.world import FPS, World, WorldFrame
 from swarm.classes import NUM_KEYPOINTS
 from swarm.data.episode import Episode
+
+if TYPE_CHECKING:
+    from sim_bridge.degrade import DegradeConfig
 
 GENERATOR_VERSION = "sim_bridge-1"
 
@@ -29,6 +33,8 @@ class EpisodeSpec:
     # noise standard deviation in 8-bit intensity units.
     blur_kernel_px: int = 0
     noise_std_8bit: float = 0.0
+    # Robots whose camera is damaged (empty: every robot); the others keep a clean camera.
+    degrade_robots: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.seconds <= 0:
@@ -38,16 +44,29 @@ class EpisodeSpec:
         if self.detector == "geometric" and (self.blur_kernel_px or self.noise_std_8bit):
             raise ValueError("blur and noise damage camera images: use detector='pixels' "
                              "(the geometric detector has the quality knob)")
+        object.__setattr__(self, "degrade_robots", tuple(str(r) for r in self.degrade_robots))
 
-    def world(self) -> World:
+    def world(self, render_images: bool = False) -> World:
+        """The world of this spec; ``render_images`` makes a geometric world draw the camera
+        images too (to save them), its detections unchanged."""
         if self.detector == "geometric":
+            render = None
+            if render_images:
+                from sim_bridge.render import RenderConfig
+
+                render = RenderConfig()
             return World(self.scenario, self.robots, self.humans, self.layout,
-                         DetectorConfig(quality=self.quality))
+                         DetectorConfig(quality=self.quality), render=render)
+        return World(self.scenario, self.robots, self.humans, self.layout, detector="pixels",
+                     degrade=self.damage())
+
+    def damage(self) -> DegradeConfig | dict[str, DegradeConfig]:
+        """The camera damage as ``World`` takes it: one config, or one per damaged robot."""
         from sim_bridge.degrade import DegradeConfig
 
-        return World(self.scenario, self.robots, self.humans, self.layout, detector="pixels",
-                     degrade=DegradeConfig(blur_kernel_px=self.blur_kernel_px,
-                                           noise_std_8bit=self.noise_std_8bit))
+        cfg = DegradeConfig(blur_kernel_px=self.blur_kernel_px,
+                            noise_std_8bit=self.noise_std_8bit)
+        return {r: cfg for r in self.degrade_robots} if self.degrade_robots else cfg
 
 
 def episode_seeds(seed: int, episodes: int) -> list[int]:
@@ -104,7 +123,11 @@ def frames_to_episode(world: World, frames: list[WorldFrame], seed: int) -> Epis
         dmg = world.rig.damage_of(world.robot_ids[0])
         meta.update(detector=world.detector_kind, blur=dmg.blur_kernel_px,
                     noise=dmg.noise_std_8bit, motion_blur=dmg.motion_blur_px,
-                    jpeg_quality=dmg.jpeg_quality)
+                    jpeg_quality=dmg.jpeg_quality,
+                    # Per robot (the first robot's figures above may not be everyone's).
+                    damage={r: [world.rig.damage_of(r).blur_kernel_px,
+                                world.rig.damage_of(r).noise_std_8bit]
+                            for r in world.robot_ids})
     cat = np.concatenate
     return Episode(
         meta=meta, pose=pose,

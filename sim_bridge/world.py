@@ -107,6 +107,11 @@ class World:
         if render is not None or self.detector_kind == "pixels":
             self._build_camera_path(render, degrade, pixel_model)
         self.robot_ids = [r.id for r in self.layout.robots[:num_robots]]
+        if isinstance(degrade, Mapping):
+            unknown = sorted(set(degrade) - set(self.robot_ids))
+            if unknown:
+                raise ValueError(f"degrade names robots {unknown} not in this world "
+                                 f"({self.robot_ids})")
         self.frame = 0
         self._seeded = False
 
@@ -153,6 +158,11 @@ class World:
                    for r, img in zip(self.robots, images, strict=True)]
         else:
             obs = self.geometric_observations()
+        if images is not None:
+            # The image travels with its observation in memory (appearance features read
+            # their crops from it); it is never put on the wire or in an episode file.
+            for o, img in zip(obs, images, strict=True):
+                o.image = img
         self._last_obs = obs
         return WorldFrame(self.frame, t, obs, states, images)
 

@@ -101,3 +101,12 @@ class ModelBank(nn.Module):
 
 def default_weights_path() -> Path:
     return Path(str(resources.files("swarm") / "weights" / DEFAULT_WEIGHTS))
+
+
+def detector_weights_path(detector: str) -> tuple[Path, bool]:
+    """The bank for a detector's output: ``swarm/weights/<detector>.pt`` when one was trained
+    for it, else the default bank. Returns (path, True when it is the detector's own)."""
+    if not detector or not detector.isidentifier():
+        raise ValueError(f"detector name {detector!r} is not a plain identifier")
+    own = default_weights_path().with_name(f"{detector}.pt")
+    return (own, True) if own.exists() else (default_weights_path(), False)

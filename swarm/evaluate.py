@@ -61,6 +61,9 @@ class EpisodePredictions:
     cvm: np.ndarray
     cnn1d: np.ndarray
     scenario: int = 0
+    # (R, T, H) confidence of the ego-GRU's frame-t head (0 where the robot does not see);
+    # ``conf`` is the vote's, which is the collective model's when peers delivered.
+    ego_conf: np.ndarray | None = None
 
 
 @torch.no_grad()
@@ -88,6 +91,7 @@ def predict_episode(bank: ModelBank, ep: Episode | EpisodeTensors) -> EpisodePre
 
     gnn, ego, coll, cnn, nrob = full(), full((1 + Hz,)), full((1 + Hz,)), full(), full()
     vote, conf = full(), np.zeros((R, T, H), np.float32)
+    ego_conf = np.zeros((R, T, H), np.float32)
     gnn[et.seen] = gnn_logits[et.seen].argmax(-1)
     nrob[:] = 0
     if len(tgt):
@@ -95,6 +99,7 @@ def predict_episode(bank: ModelBank, ep: Episode | EpisodeTensors) -> EpisodePre
         ego[r, t, h] = ego_logits.argmax(-1).numpy()
         p, cf, _ = confidence(ego_logits[:, 0])
         vote[r, t, h], conf[r, t, h] = p.numpy(), cf.numpy()
+        ego_conf[r, t, h] = cf.numpy()
         k = ws.peers_seen_now(tgt).sum(axis=1)
         nrob[r, t, h] = 1 + k
         for n in c.robot_counts:
@@ -119,7 +124,7 @@ def predict_episode(bank: ModelBank, ep: Episode | EpisodeTensors) -> EpisodePre
     cvm = cvm_model.predict(meas, et.stations).reshape(R, H, T).transpose(0, 2, 1)
     cvm = np.where(et.seen, cvm, -1)
     return EpisodePredictions(et.label, et.seen, gnn, ego, coll, nrob, vote, conf, vis, cons,
-                              cvm, cnn, et.scenario)
+                              cvm, cnn, et.scenario, ego_conf=ego_conf)
 
 
 def _future_labels(label: np.ndarray, horizon: int) -> tuple[np.ndarray, np.ndarray]:

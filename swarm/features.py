@@ -131,9 +131,25 @@ OFFSET = slice(NUM_CLASSES + 10, NUM_CLASSES + 13)
 VIEW_RAY = slice(BasicNodeFeatures.dim, BasicNodeFeatures.dim + 2)
 KEYPOINTS = slice(BasicNodeFeatures.dim + 2, SimpleNodeFeatures.dim)
 
+def _colorhist() -> NodeFeatureExtractor:
+    # Imported on demand: swarm.appearance builds on this module.
+    from swarm.appearance import ColourHistogramFeatures
+
+    return ColourHistogramFeatures()
+
+
+def _resnet50() -> NodeFeatureExtractor:
+    from swarm.appearance import ResNet50Features
+
+    return ResNet50Features()
+
+
 _REGISTRY: dict[str, Callable[[], NodeFeatureExtractor]] = {
     "simple": SimpleNodeFeatures,
     "basic": BasicNodeFeatures,
+    # Appearance from the image crops (swarm.appearance): they need FrameObservation.image.
+    "colorhist": _colorhist,
+    "resnet50": _resnet50,  # only with torchvision installed (AppearanceUnavailableError else)
 }
 
 

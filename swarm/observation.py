@@ -79,6 +79,10 @@ class FrameObservation:
     # Visibility ratio (docs/world.md): share of the layout's objects of interest plus the
     # humans that this robot detects in this frame, in [0, 1].
     visibility: float = 0.0
+    # The camera image the detections were made in (H, W, 3) BGR uint8, when the producer has
+    # one in memory (a rendering simulator); never on the wire or on disk. Appearance feature
+    # extractors (swarm.appearance) read their box crops from it.
+    image: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         m = len(self.classes)
@@ -90,6 +94,8 @@ class FrameObservation:
         ):
             if arr.shape != shape:
                 raise ValueError(f"{name} has shape {arr.shape}, expected {shape}")
+        if self.image is not None and (self.image.ndim != 3 or self.image.shape[2] != 3):
+            raise ValueError(f"image has shape {self.image.shape}, expected (H, W, 3)")
         for hid, kp in self.keypoints.items():
             if kp.shape != (NUM_KEYPOINTS, 3):
                 raise ValueError(f"keypoints of human {hid} have shape {kp.shape}")

@@ -1,4 +1,5 @@
-"""The paper's reported accuracies (percent), to print beside ours. Source: MISSION.md."""
+"""The paper's reported accuracies (percent), to print beside ours. Source: MISSION.md and the
+paper's text (/work/shared/seed/, section "Camera Sensor Noise")."""
 
 from __future__ import annotations
 
@@ -21,3 +22,17 @@ BASELINES: list[tuple[str, str, float]] = [
     ("1D-CNN", "cnn1d", 63.31),
     ("Collective-GRU + Consensus", "consensus", 88.5),
 ]
+
+# Camera sensor noise (static 3 robots), per level from clean to blur 3 + noise 5 (percent;
+# ego_conf as a fraction). The paper's noise std has no stated unit.
+NOISE_LEVELS: list[tuple[int, float]] = [(0, 0.0), (3, 0.5), (3, 3.0), (3, 5.0)]
+NOISE: dict[str, list[float]] = {
+    "failed_detections": [28.0, 51.4, 72.0, 95.33],
+    "detection_conf": [94.8, 94.7, 93.9, 86.1],
+    "mean_nodes": [8.0, 8.0, 7.8, 7.9],
+    "human_detection_rate": [72.0, 71.1, 65.2, 59.0],
+    "gnn": [85.0, 62.0, 40.5, 15.7],
+    "ego": [87.2, 61.56, 51.1, 20.1],
+    "ego_conf": [0.84, 0.85, 0.76, 0.77],
+    "consensus": [92.1, 89.2, 88.2, 88.0],
+}

@@ -50,9 +50,23 @@ def measure_frame_compute(args: argparse.Namespace) -> dict[str, Any]:
     return res
 
 
+def measure_camera(args: argparse.Namespace) -> dict[str, Any]:
+    """Render + pixel detection per robot-frame (p50/p99 at the top level, the two stages
+    under ``stages``) and whether ``--robots`` robots at 10 Hz keep up (docs/camera.md)."""
+    from sim_bridge.bench_render import bench_render
+
+    r = bench_render(frames=args.camera_frames, robots=args.robots, seed=args.seed)
+    return {"p50": r["total_us"]["p50"], "p99": r["total_us"]["p99"],
+            "stages": {"render": r["render_us"], "pixel_detect": r["pixel_detect_us"],
+                       f"tick_{args.robots}_robots": r["tick_us"]},
+            **{k: r[k] for k in ("robot_frames", "robots", "image_px", "tick_budget_us",
+                                 "tick_keeps_up_p50", "tick_keeps_up_p99")}}
+
+
 # Name -> measurement. Keys of the JSON; extend with more functions of the same signature.
 MEASUREMENTS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "frame_compute_us": measure_frame_compute,
+    "camera_us": measure_camera,
 }
 
 # The network part (codec_us, e2e_ms, zenoh_rtt_ms) lives in peer/bench_net.py.
@@ -72,6 +86,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--robots", type=int, default=4, help="robots in the swarm")
     p.add_argument("--threads", type=int, default=1, help="torch threads (a peer uses 1)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--camera-frames", type=int, default=40,
+                   help="camera_us: world frames rendered and detected (x --robots)")
     p.add_argument("--only", nargs="*", default=None, metavar="NAME",
                    help=f"run only these measurements ({', '.join(MEASUREMENTS)})")
     p.set_defaults(func=run)
@@ -93,6 +109,14 @@ def run(args: argparse.Namespace) -> int:
             print(f"| {name} | {r['p50']:.0f} | {r['p99']:.0f} |")
         for stage, s in (r.get("stages", {}) if isinstance(r, dict) else {}).items():
             print(f"| {name}.{stage} | {s['p50']:.0f} | {s['p99']:.0f} |")
+    cam = results.get("camera_us")
+    if isinstance(cam, dict) and "tick_budget_us" in cam:
+        tick = cam["stages"][f"tick_{cam['robots']}_robots"]
+        verdict = "keeps up" if cam["tick_keeps_up_p99"] else (
+            "keeps up at p50 only" if cam["tick_keeps_up_p50"] else "does NOT keep up")
+        print(f"\ncamera path: {cam['robots']} robots x render + pixel detection per 10 Hz "
+              f"tick p50 {tick['p50'] / 1e3:.1f} ms, p99 {tick['p99'] / 1e3:.1f} ms of "
+              f"{cam['tick_budget_us'] / 1e3:.0f} ms: {verdict}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=2))

@@ -17,6 +17,8 @@ import threading
 import time
 from pathlib import Path
 
+from swarm_cli.camera_args import CameraOptions, add_camera_args, camera_options
+
 log = logging.getLogger("swarm.demo")
 
 
@@ -38,14 +40,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true", help="do not print mode changes")
     p.add_argument("--peer-arg", action="append", default=[], metavar="ARG",
                    help="extra argument for every peer, e.g. --peer-arg=--deadline-ms=60")
+    # Passed on to the sim bridge (the detector also to every peer: it picks its bank).
+    add_camera_args(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from peer.launch import LocalSwarm, SwarmSpec, loop_endpoint, port_free
+    from peer.launch import LocalSwarm, loop_endpoint, port_free
     from peer.logs import format_mode_line
     from peer.scoring import format_table, summarize
 
+    try:
+        cam = camera_options(args)
+    except ValueError as exc:
+        print(f"swarm demo: {exc}", file=sys.stderr)
+        return 2
     if not 1 <= args.robots <= 6:
         print("swarm demo: --robots must be within 1..6 (the layout places six)", file=sys.stderr)
         return 2
@@ -64,9 +73,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"swarm demo: no model bank at {default_weights_path()} "
                   "(make weights, or pass --weights)", file=sys.stderr)
             return 2
-    spec = SwarmSpec(robots=args.robots, humans=args.humans, scenario=args.scenario,
-                     seconds=args.seconds, drop=args.drop, seed=args.seed, port=args.port,
-                     fleet=args.fleet, weights=weights, peer_args=list(args.peer_arg))
+    spec = swarm_spec(args, cam, weights)
     out_lock = threading.Lock()
 
     def on_event(name: str, ev: dict) -> None:
@@ -102,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
         sub = session.declare_subscriber(truth_key(spec.fleet),
                                          lambda s: truth_raw.append(s.payload.to_bytes()))
         print(f"peers up in {time.time() - t_start:.1f} s; sim: scenario {spec.scenario}, "
-              f"{spec.humans} human(s), {spec.seconds:g} s, drop {spec.drop}", flush=True)
+              f"{spec.humans} human(s), {spec.seconds:g} s, drop {spec.drop}, "
+              f"detector {cam.detector}", flush=True)
         swarm.start_sim()
         deadline = time.monotonic() + spec.seconds + 90
         while not stop.is_set() and time.monotonic() < deadline:
@@ -129,7 +137,10 @@ def run(args: argparse.Namespace) -> int:
     events = {r: list(c.events) for r, c in swarm.peers.items()}
     summary = summarize(spec.robot_ids, events, truth, drop=spec.drop, seconds=spec.seconds,
                         extra={"scenario": spec.scenario, "humans": spec.humans,
-                               "seed": spec.seed, "exit_codes": codes,
+                               "seed": spec.seed, "detector": cam.detector,
+                               "blur": cam.blur_kernel_px, "noise": cam.noise_std_8bit,
+                               "degrade_robots": list(cam.degrade_robots),
+                               "exit_codes": codes,
                                "logs": str(swarm.log_dir)})
     print()
     print(format_table(summary))
@@ -141,6 +152,18 @@ def run(args: argparse.Namespace) -> int:
     if bad:
         print(f"non-zero exit codes: {bad} (logs in {swarm.log_dir})", file=sys.stderr)
     return 0 if not bad else 1
+
+
+def swarm_spec(args: argparse.Namespace, cam: CameraOptions, weights: str | None):
+    """The local swarm of the parsed demo arguments: the camera options go to the sim bridge,
+    the detector also to every peer (it picks the bank trained for that detector)."""
+    from peer.launch import SwarmSpec
+
+    return SwarmSpec(robots=args.robots, humans=args.humans, scenario=args.scenario,
+                     seconds=args.seconds, drop=args.drop, seed=args.seed, port=args.port,
+                     fleet=args.fleet, weights=weights,
+                     peer_args=["--detector", cam.detector, *args.peer_arg],
+                     sim_args=cam.argv())
 
 
 def _open_session(connect: str, listen: str):

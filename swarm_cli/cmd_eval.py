@@ -2,6 +2,7 @@
 
 ``swarm eval scenarios`` prints the paper's Table 1 layout for scenarios 1, 2, 3 and writes
 ``{"rows": [{"scenario": s, "gnn": ..., ...}]}`` (fractions) with ``--json``.
+``swarm eval noise`` runs the camera-noise study (sim_bridge.noise_eval, docs/camera.md).
 ``swarm eval baselines`` prints the scenario-3 model comparison (GNN, ego, collective, CVM,
 1D-CNN, collective + consensus).
 """
@@ -9,13 +10,16 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import math
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
+from swarm_cli.camera_args import CameraOptions, add_camera_args, camera_options
 from swarm_cli.cmd_train import add_world_args, derived_seed, world_spec
 
 log = logging.getLogger("swarm.eval")
@@ -38,11 +42,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         q.add_argument("--weights", default=None, help="model bank (default: packaged)")
         q.add_argument("--json", type=Path, default=None, metavar="PATH")
         q.add_argument("--workers", type=int, default=None, help="simulator worker processes")
+        add_camera_args(q)
         q.set_defaults(func=run_scenarios if name == "scenarios" else run_baselines)
+    q = sub.add_parser("noise", help="camera noise study, static 3 robots (the paper's table)",
+                       description="Scenario 2, 3 robots on the pixel detector, ONE robot's "
+                                   "camera damaged at four levels (docs/camera.md).")
+    q.add_argument("--seed", type=int, default=0, help="seed of the episodes")
+    q.add_argument("--episodes", type=int, default=6, help="episodes per level")
+    q.add_argument("--seconds", type=float, default=30.0, help="length of one episode")
+    q.add_argument("--ego-robot", default="r1", help="the robot whose camera is damaged")
+    q.add_argument("--levels", type=int, nargs="+", default=None, metavar="I",
+                   help="only these of the four levels (1 = clean .. 4 = nearly blind)")
+    q.add_argument("--weights", default=None, help="model bank (default: packaged)")
+    q.add_argument("--json", type=Path, default=None, metavar="PATH")
+    q.add_argument("--workers", type=int, default=None, help="simulator worker processes")
+    q.add_argument("--threads", type=int, default=1, help="torch threads")
+    q.set_defaults(func=run_noise)
 
 
 def _pct(x: float) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.1f}"
+
+
+def eval_spec(args: argparse.Namespace, scenario: int, cam: CameraOptions) -> Any:
+    """The episodes of one scenario, their detections from the chosen detector and damage."""
+    return dataclasses.replace(world_spec(args, scenario), detector=cam.detector,
+                               blur_kernel_px=cam.blur_kernel_px,
+                               noise_std_8bit=cam.noise_std_8bit,
+                               degrade_robots=cam.degrade_robots)
 
 
 def evaluate_scenarios(args: argparse.Namespace) -> list[dict[str, Any]]:
@@ -53,11 +80,12 @@ def evaluate_scenarios(args: argparse.Namespace) -> list[dict[str, Any]]:
     from swarm.evaluate import evaluate
 
     torch.set_num_threads(args.threads)
+    cam = camera_options(args)
     bank = ModelBank.load(args.weights)
     rows = []
     for s in args.scenarios:
         t0 = time.perf_counter()
-        eps = generate_episodes(world_spec(args, s), args.episodes,
+        eps = generate_episodes(eval_spec(args, s, cam), args.episodes,
                                 seed=derived_seed(args.seed, s, "eval"), workers=args.workers,
                                 progress=True, desc=f"scenario {s}")
         t1 = time.perf_counter()
@@ -71,6 +99,15 @@ def evaluate_scenarios(args: argparse.Namespace) -> list[dict[str, Any]]:
     return rows
 
 
+def _camera_ok(args: argparse.Namespace) -> bool:
+    try:
+        camera_options(args)
+    except ValueError as exc:
+        print(f"swarm eval: {exc}", file=sys.stderr)
+        return False
+    return True
+
+
 def _write(args: argparse.Namespace, payload: dict[str, Any]) -> None:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
@@ -81,6 +118,8 @@ def _write(args: argparse.Namespace, payload: dict[str, Any]) -> None:
 def run_scenarios(args: argparse.Namespace) -> int:
     from swarm import paper
 
+    if not _camera_ok(args):
+        return 2
     rows = evaluate_scenarios(args)
     print(f"Accuracy %, ours (paper); {args.episodes} episodes per scenario, "
           f"{args.robots} robots, seed {args.seed}")
@@ -92,13 +131,16 @@ def run_scenarios(args: argparse.Namespace) -> int:
                  for k in ROW_KEYS]
         print(f"| {row['scenario']} | " + " | ".join(cells) + " |")
     _write(args, {"rows": rows, "seed": args.seed, "episodes": args.episodes,
-                  "robots": args.robots, "humans": args.humans})
+                  "robots": args.robots, "humans": args.humans,
+                  "camera": dataclasses.asdict(camera_options(args))})
     return 0
 
 
 def run_baselines(args: argparse.Namespace) -> int:
     from swarm import paper
 
+    if not _camera_ok(args):
+        return 2
     rows = evaluate_scenarios(args)
     for row in rows:
         print(f"Scenario {row['scenario']}, accuracy at frame t (%); {args.episodes} episodes, "
@@ -108,5 +150,34 @@ def run_baselines(args: argparse.Namespace) -> int:
         for i, (name, key, ref) in enumerate(paper.BASELINES, 1):
             print(f"| {i} | {name} | {_pct(row.get(key))} | {ref:.2f} |")
     _write(args, {"rows": rows, "seed": args.seed, "episodes": args.episodes,
-                  "robots": args.robots, "humans": args.humans})
+                  "robots": args.robots, "humans": args.humans,
+                  "camera": dataclasses.asdict(camera_options(args))})
+    return 0
+
+
+def run_noise(args: argparse.Namespace) -> int:
+    import torch
+
+    from sim_bridge.noise_eval import NoiseEvalConfig, noise_table_markdown, run_noise_eval
+    from sim_bridge.noise_study import NOISE_LEVELS
+    from swarm.bundle import ModelBank
+
+    try:
+        picked = args.levels or list(range(1, len(NOISE_LEVELS) + 1))
+        if any(not 1 <= i <= len(NOISE_LEVELS) for i in picked):
+            raise ValueError(f"--levels are 1..{len(NOISE_LEVELS)}, got {picked}")
+        cfg = NoiseEvalConfig(seed=args.seed, episodes=args.episodes, seconds=args.seconds,
+                              ego_robot=args.ego_robot, workers=args.workers,
+                              levels=tuple(NOISE_LEVELS[i - 1] for i in picked))
+    except ValueError as exc:
+        print(f"swarm eval noise: {exc}", file=sys.stderr)
+        return 2
+    torch.set_num_threads(args.threads)
+    bank = ModelBank.load(args.weights)
+    payload = run_noise_eval(bank, cfg, progress=True)
+    print(f"Camera noise, {cfg.ego_robot} damaged, peers clean; scenario {cfg.scenario}, "
+          f"{cfg.robots} robots, {cfg.episodes} x {cfg.seconds:g} s episodes, seed {cfg.seed} "
+          f"({payload['elapsed_s']:.0f} s); ours (paper)")
+    print(noise_table_markdown(payload["rows"]))
+    _write(args, payload)
     return 0

@@ -34,6 +34,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "= --deadline-ms: wait for every live peer)")
     p.add_argument("--summary-every", type=float, default=10.0, metavar="S",
                    help="summary event every S seconds (0: only at exit)")
+    p.add_argument("--detector", choices=("geometric", "pixels"), default="geometric",
+                   help="the detector feeding this robot's frames: selects the bank "
+                        "swarm/weights/<detector>.pt when one exists (else default.pt, with "
+                        "a warning); reported in the info JSON")
     add_zenoh_args(p)
     p.set_defaults(func=run)
 
@@ -47,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
                          weights=args.weights, log_json=args.log_json,
                          deadline_ms=args.deadline_ms, vote_deadline_ms=args.vote_deadline_ms,
                          grace_ms=args.grace_ms,
-                         summary_every_s=args.summary_every)
+                         summary_every_s=args.summary_every, detector=args.detector)
         zconf = zenoh_config(args)
     except ValueError as exc:
         log.error("%s", exc)
@@ -68,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
     from peer.perception import RuntimePerception
 
     try:
-        perception = RuntimePerception(cfg.robot, cfg.weights, cfg.torch_threads)
+        perception = RuntimePerception(cfg.robot, cfg.weights, cfg.torch_threads,
+                                       detector=cfg.detector)
     except (OSError, ValueError, RuntimeError) as exc:
         log.error("%s: cannot load the model bank: %s", cfg.robot, exc)
         return 2

@@ -8,6 +8,7 @@ import signal
 import threading
 
 from peer.zenoh_args import add_zenoh_args
+from swarm_cli.camera_args import add_camera_args, camera_options
 
 log = logging.getLogger("swarm.sim")
 
@@ -29,6 +30,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="before the first frame, wait until N robot peers are alive")
     p.add_argument("--wait-s", type=float, default=30.0,
                    help="give up waiting for robots after this many seconds")
+    add_camera_args(p)
+    p.add_argument("--save-images", default=None, metavar="DIR",
+                   help="write what each robot's camera sees: DIR/<robot>/frame_<n>.png")
+    p.add_argument("--save-every", type=int, default=10, metavar="N",
+                   help="with --save-images: every N-th frame only (default 10: 1 per second)")
+    p.add_argument("--save-max", type=int, default=1000, metavar="N",
+                   help="with --save-images: at most N images in all (default 1000)")
     add_zenoh_args(p)
     p.set_defaults(func=run)
 
@@ -40,10 +48,14 @@ def run(args: argparse.Namespace) -> int:
     from sim_bridge.bridge import BridgeConfig, run_bridge
 
     try:
+        cam = camera_options(args)
         cfg = BridgeConfig(fleet=args.fleet, scenario=args.scenario, robots=args.robots,
                            humans=args.humans, seconds=args.seconds, seed=args.seed,
                            rate_hz=args.rate, layout=args.layout, wait_robots=args.wait_robots,
-                           wait_s=args.wait_s)
+                           wait_s=args.wait_s, detector=cam.detector,
+                           blur_kernel_px=cam.blur_kernel_px, noise_std_8bit=cam.noise_std_8bit,
+                           degrade_robots=cam.degrade_robots, save_images_dir=args.save_images,
+                           save_every=args.save_every, save_max=args.save_max)
         zconf = zenoh_config(args)
     except ValueError as exc:
         log.error("%s", exc)
