@@ -6,7 +6,8 @@ the pixel detector; ONE robot's camera (the ego robot, default r1) is damaged at
 peers' stay clean. That reading fits the paper's figures: its ego accuracy collapses (87 -> 20)
 while its consensus barely moves (92 -> 88), which is what happens when the robot whose ego
 model is scored goes blind and its neighbours still see. The same episode seeds run at every
-level, so only the damage differs. The bank is evaluated in process (swarm.evaluate, no loss).
+level, so only the damage differs (``record_levels``: one run of the world, the ego robot's clean
+image damaged at every level). The bank is evaluated in process (swarm.evaluate, no loss).
 
 Every figure is of the ego robot, over **every frame** of every episode (T frames x humans):
 
@@ -26,18 +27,24 @@ Every figure is of the ego robot, over **every frame** of every episode (T frame
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
+import os
 import time
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
+from multiprocessing import get_context
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
-from sim_bridge.dataset import generate_episodes
-from sim_bridge.episodes import EpisodeSpec
+from sim_bridge.degrade import degrade
+from sim_bridge.episodes import episode_seeds, frames_to_episode
 from sim_bridge.noise_study import NOISE_LEVELS, NoiseLevel
+from sim_bridge.world import FPS, World, WorldFrame
 from swarm.bundle import ModelBank
 from swarm.data.episode import Episode
 from swarm.evaluate import EpisodePredictions, predict_episode
@@ -69,13 +76,6 @@ class NoiseEvalConfig:
             raise ValueError(f"ego robot {self.ego_robot!r} is not one of r1..r{self.robots}")
         if not self.levels:
             raise ValueError("give at least one noise level")
-
-    def spec(self, level: NoiseLevel) -> EpisodeSpec:
-        return EpisodeSpec(scenario=self.scenario, robots=self.robots, humans=1,
-                           seconds=self.seconds, detector="pixels",
-                           blur_kernel_px=level.blur_kernel_px,
-                           noise_std_8bit=level.noise_std_8bit,
-                           degrade_robots=(self.ego_robot,))
 
     @property
     def episode_seed(self) -> int:
@@ -135,26 +135,84 @@ def level_row(level: NoiseLevel, episodes: Sequence[Episode],
     }
 
 
+_WORLDS: dict[tuple[int, int], World] = {}
+
+
+def record_levels(cfg: NoiseEvalConfig, seed: int) -> list[Episode]:
+    """One episode per level from ONE run of the world: every camera is rendered and detected
+    once, clean; the ego robot's image is then damaged at each level (its own seeded noise
+    stream per level) and detected again. The peers' detections are the same at every level
+    by construction (static robots, their own clean cameras), and the work is ~3x less than
+    one world per level."""
+    key = (cfg.scenario, cfg.robots)
+    world = _WORLDS.get(key)
+    if world is None:
+        world = _WORLDS[key] = World(cfg.scenario, cfg.robots, 1, detector="pixels")
+    if world.cfg.robots_move:
+        raise ValueError("the noise study needs static robots (scenario 1 or 2): a moving "
+                         "robot's path would depend on what its damaged camera saw")
+    r = world.robot_ids.index(cfg.ego_robot)
+    rngs = [np.random.default_rng(s)
+            for s in np.random.SeedSequence([seed, 0xDA3A9E]).spawn(len(cfg.levels))]
+    frames: list[list[WorldFrame]] = [[] for _ in cfg.levels]
+    wf = world.reset(seed=seed)
+    for k in range(round(cfg.seconds * FPS)):
+        if k:
+            wf = world.step()
+        robot = world.robots[r]
+        base = [dataclasses.replace(o, image=None) for o in wf.observations]
+        for i, (level, rng) in enumerate(zip(cfg.levels, rngs, strict=True)):
+            dmg = level.degrade()
+            obs = list(base)
+            if not dmg.clean:
+                img = degrade(wf.images[r], dmg, rng)
+                obs[r] = world.pixel_detector.detect(robot.id, wf.frame, wf.t_s, robot.pose,
+                                                     world.rig.camera, img)
+            frames[i].append(dataclasses.replace(wf, observations=obs, images=None))
+    episodes = []
+    for level, fr in zip(cfg.levels, frames, strict=True):
+        ep = frames_to_episode(world, fr, seed)
+        ep.meta.update(blur=level.blur_kernel_px, noise=level.noise_std_8bit,
+                       damage={rid: ([level.blur_kernel_px, level.noise_std_8bit]
+                                     if rid == cfg.ego_robot else [0, 0.0])
+                               for rid in world.robot_ids})
+        episodes.append(ep)
+    return episodes
+
+
 def run_noise_eval(bank: ModelBank, cfg: NoiseEvalConfig, progress: bool = False
                    ) -> dict[str, Any]:
-    """Generate the episodes of every level (same seeds), evaluate ``bank``; the JSON payload."""
+    """Record the episodes (same seeds at every level), evaluate ``bank``; the JSON payload."""
     t0 = time.perf_counter()
+    seeds = episode_seeds(cfg.episode_seed, cfg.episodes)
+    workers = max(1, min(cfg.workers or min(2, os.cpu_count() or 1), cfg.episodes))
+    bar = tqdm(total=cfg.episodes, desc="noise study episodes", disable=not progress)
+    per_episode: list[list[Episode]] = []
+    if workers == 1:
+        for s in seeds:
+            per_episode.append(record_levels(cfg, s))
+            bar.update()
+    else:
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+            for eps in pool.map(record_levels, [cfg] * len(seeds), seeds):
+                per_episode.append(eps)
+                bar.update()
+    bar.close()
+    t_gen = time.perf_counter() - t0
     rows = []
-    for i, level in enumerate(cfg.levels, 1):
-        t1 = time.perf_counter()
-        eps = generate_episodes(cfg.spec(level), cfg.episodes, seed=cfg.episode_seed,
-                                workers=cfg.workers, progress=progress,
-                                desc=f"level {i} ({level.name})")
+    for i, level in enumerate(cfg.levels):
+        eps = [e[i] for e in per_episode]
         preds = [predict_episode(bank, ep) for ep in eps]
         row = level_row(level, eps, preds, cfg.ego_robot)
-        row["level"] = i
+        row["level"] = i + 1
         rows.append(row)
-        log.info("level %d (%s): failed detections %.3f, ego %.3f, consensus %.3f (%.0f s)", i,
+        log.info("level %d (%s): failed detections %.3f, ego %.3f, consensus %.3f", i + 1,
                  level.name, row["failed_detections"], row["ego"] or 0.0,
-                 row["consensus"] or 0.0, time.perf_counter() - t1)
+                 row["consensus"] or 0.0)
     conf = asdict(cfg)
     conf["levels"] = [asdict(lv) for lv in cfg.levels]
     return {"rows": rows, "config": conf, "episode_seed": cfg.episode_seed,
+            "episode_seeds": seeds, "generate_s": round(t_gen, 1),
             "elapsed_s": round(time.perf_counter() - t0, 1)}
 
 

@@ -36,6 +36,10 @@ Why: the keypoints tell which way a worker faces *relative to the camera* (face 
 not, which shoulder is nearer); with the ray's world direction the GCN can turn that into a
 heading on the floor, the cue that separates destinations right after a worker leaves a
 station, and the embedding passes it on to the peers. Measured effect in docs/models.md.
+
+Appearance from the image crops (:mod:`swarm.appearance`, docs/camera.md): ``"colorhist"``
+(F = 87, "simple" + 8-bin R, G, B histograms of each box) and ``"resnet50"`` (F = 2111, only
+with torchvision installed). Both need ``FrameObservation.image``; no shipped bank uses them.
 """
 
 from __future__ import annotations
