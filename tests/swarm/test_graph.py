@@ -60,7 +60,7 @@ def test_extractor_registry():
     assert "simple" in available_extractors()
     assert get_extractor().dim == 63 and get_extractor("basic").dim == 27
     with pytest.raises(KeyError, match="known"):
-        get_extractor("resnet50")
+        get_extractor("no-such-extractor")
     with pytest.raises(ValueError):
         register_extractor("simple", SimpleNodeFeatures)
 
