@@ -63,6 +63,9 @@ class EpisodePredictions:
     cnn1d: np.ndarray
     scenario: int = 0
     cvm_tuned: np.ndarray | None = None  # None: the bank has no tuned horizon (same as cvm)
+    # (R, T, H) confidence of the ego-GRU's frame-t head (0 where the robot does not see);
+    # ``conf`` is the vote's, which is the collective model's when peers delivered.
+    ego_conf: np.ndarray | None = None
 
 
 @torch.no_grad()
@@ -90,6 +93,7 @@ def predict_episode(bank: ModelBank, ep: Episode | EpisodeTensors) -> EpisodePre
 
     gnn, ego, coll, cnn, nrob = full(), full((1 + Hz,)), full((1 + Hz,)), full(), full()
     vote, conf = full(), np.zeros((R, T, H), np.float32)
+    ego_conf = np.zeros((R, T, H), np.float32)
     gnn[et.seen] = gnn_logits[et.seen].argmax(-1)
     nrob[:] = 0
     if len(tgt):
@@ -97,6 +101,7 @@ def predict_episode(bank: ModelBank, ep: Episode | EpisodeTensors) -> EpisodePre
         ego[r, t, h] = ego_logits.argmax(-1).numpy()
         p, cf, _ = confidence(ego_logits[:, 0])
         vote[r, t, h], conf[r, t, h] = p.numpy(), cf.numpy()
+        ego_conf[r, t, h] = cf.numpy()
         k = ws.peers_seen_now(tgt).sum(axis=1)
         nrob[r, t, h] = 1 + k
         for n in c.robot_counts:
@@ -127,7 +132,7 @@ def predict_episode(bank: ModelBank, ep: Episode | EpisodeTensors) -> EpisodePre
     tuned = bank.cvm.tuned_horizon_s
     cvm_tuned = cvm if tuned is None else run_cvm(tuned)
     return EpisodePredictions(et.label, et.seen, gnn, ego, coll, nrob, vote, conf, vis, cons,
-                              cvm, cnn, et.scenario, cvm_tuned)
+                              cvm, cnn, et.scenario, cvm_tuned, ego_conf)
 
 
 def _future_labels(label: np.ndarray, horizon: int) -> tuple[np.ndarray, np.ndarray]:

@@ -36,6 +36,10 @@ Why: the keypoints tell which way a worker faces *relative to the camera* (face 
 not, which shoulder is nearer); with the ray's world direction the GCN can turn that into a
 heading on the floor, the cue that separates destinations right after a worker leaves a
 station, and the embedding passes it on to the peers. Measured effect in docs/models.md.
+
+Appearance from the image crops (:mod:`swarm.appearance`, docs/camera.md): ``"colorhist"``
+(F = 87, "simple" + 8-bin R, G, B histograms of each box) and ``"resnet50"`` (F = 2111, only
+with torchvision installed). Both need ``FrameObservation.image``; no shipped bank uses them.
 """
 
 from __future__ import annotations
@@ -150,10 +154,27 @@ OFFSET = slice(NUM_CLASSES + 10, NUM_CLASSES + 13)
 VIEW_RAY = slice(BasicNodeFeatures.dim, BasicNodeFeatures.dim + 2)
 KEYPOINTS = slice(BasicNodeFeatures.dim + 2, SimpleNodeFeatures.dim)
 
+
+def _colorhist() -> NodeFeatureExtractor:
+    # Imported on demand: swarm.appearance builds on this module.
+    from swarm.appearance import ColourHistogramFeatures
+
+    return ColourHistogramFeatures()
+
+
+def _resnet50() -> NodeFeatureExtractor:
+    from swarm.appearance import ResNet50Features
+
+    return ResNet50Features()
+
+
 _REGISTRY: dict[str, Callable[[], NodeFeatureExtractor]] = {
     "simple": SimpleNodeFeatures,
     "basic": BasicNodeFeatures,
     "relational": RelationalNodeFeatures,
+    # Appearance from the image crops (swarm.appearance): they need FrameObservation.image.
+    "colorhist": _colorhist,
+    "resnet50": _resnet50,  # only with torchvision installed (AppearanceUnavailableError else)
 }
 
 
