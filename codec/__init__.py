@@ -46,11 +46,14 @@ from codec.keys import (
     info_key,
     info_sub,
     parse_key,
+    seen_key,
+    seen_sub,
     truth_key,
     vote_key,
     vote_sub,
 )
 from codec.mode import mode_name, parse_mode
+from codec.seen import SeenMsg, decode_seen
 from codec.truth import TruthHuman, TruthMsg, decode_truth
 from codec.vote import VoteMsg, decode_vote
 
@@ -80,6 +83,7 @@ __all__ = [
     "Message",
     "ParsedKey",
     "Reason",
+    "SeenMsg",
     "TruthHuman",
     "TruthMsg",
     "VoteMsg",
@@ -92,6 +96,7 @@ __all__ = [
     "decode_embedding",
     "decode_frame",
     "decode_sample",
+    "decode_seen",
     "decode_truth",
     "decode_vote",
     "embedding_key",
@@ -106,6 +111,8 @@ __all__ = [
     "mode_name",
     "parse_key",
     "parse_mode",
+    "seen_key",
+    "seen_sub",
     "truth_key",
     "vote_key",
     "vote_sub",

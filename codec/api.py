@@ -10,12 +10,21 @@ from codec.decision import DecisionMsg, decode_decision
 from codec.embedding import EmbeddingMsg, decode_embedding
 from codec.errors import CodecError, fail
 from codec.frame import FrameMsg, decode_frame
-from codec.keys import decision_key, embedding_key, frame_key, parse_key, truth_key, vote_key
+from codec.keys import (
+    decision_key,
+    embedding_key,
+    frame_key,
+    parse_key,
+    seen_key,
+    truth_key,
+    vote_key,
+)
+from codec.seen import SeenMsg, decode_seen
 from codec.truth import TruthMsg, decode_truth
 from codec.vote import VoteMsg, decode_vote
 from codec.wire import pack
 
-Message = FrameMsg | TruthMsg | EmbeddingMsg | VoteMsg | DecisionMsg
+Message = FrameMsg | TruthMsg | EmbeddingMsg | VoteMsg | DecisionMsg | SeenMsg
 
 MESSAGE_TYPES: dict[str, type[Message]] = {
     "frame": FrameMsg,
@@ -23,6 +32,7 @@ MESSAGE_TYPES: dict[str, type[Message]] = {
     "embedding": EmbeddingMsg,
     "vote": VoteMsg,
     "decision": DecisionMsg,
+    "seen": SeenMsg,
 }
 KINDS: tuple[str, ...] = tuple(MESSAGE_TYPES)
 
@@ -32,6 +42,7 @@ _DECODERS: dict[str, Callable[[bytes], Message]] = {
     "embedding": decode_embedding,
     "vote": decode_vote,
     "decision": decode_decision,
+    "seen": decode_seen,
 }
 
 
@@ -56,7 +67,7 @@ def _types() -> list[type[Message]]:
 
 def decode(kind: str, payload: bytes) -> Message:
     """Decode a payload of message kind `kind` ("frame", "truth", "embedding", "vote",
-    "decision"); an unknown kind is CodecError(reason="schema")."""
+    "decision", "seen"); an unknown kind is CodecError(reason="schema")."""
     decoder = _DECODERS.get(kind) if isinstance(kind, str) else None
     if decoder is None:
         raise fail("schema", "kind", f"expected one of {list(KINDS)}, got {kind!r}")
@@ -98,4 +109,6 @@ def key_of(msg: Message, fleet: str = DEFAULT_FLEET) -> str:
         return vote_key(fleet, msg.robot, msg.human)
     if isinstance(msg, DecisionMsg):
         return decision_key(fleet, msg.robot, msg.human)
+    if isinstance(msg, SeenMsg):
+        return seen_key(fleet, msg.robot)
     raise TypeError(f"key_of: expected a message, got {type(msg).__name__}")

@@ -6,6 +6,7 @@
     swarm/<fleet>/robot/<robot>/embedding/<human>    EmbeddingMsg
     swarm/<fleet>/robot/<robot>/vote/<human>         VoteMsg
     swarm/<fleet>/robot/<robot>/decision/<human>     DecisionMsg
+    swarm/<fleet>/robot/<robot>/seen                 SeenMsg (humans seen in a frame)
     swarm/<fleet>/robot/<robot>/info                 JSON queryable
 
 Fleet names and robot ids match ID_PATTERN; humans are decimal ints without leading zeros.
@@ -22,7 +23,7 @@ from codec.errors import CodecError
 
 ROOT = "swarm"
 WILD = "*"
-KEY_KINDS = ("alive", "frame", "truth", "embedding", "vote", "decision", "info")
+KEY_KINDS = ("alive", "frame", "truth", "embedding", "vote", "decision", "seen", "info")
 HUMAN_KINDS = ("embedding", "vote", "decision")
 
 _ID = re.compile(ID_PATTERN)
@@ -92,6 +93,11 @@ def decision_key(fleet: str, robot: str, human: int) -> str:
     return _robot_key("decision", fleet, robot, human)
 
 
+def seen_key(fleet: str, robot: str) -> str:
+    """swarm/<fleet>/robot/<robot>/seen"""
+    return f"{ROOT}/{_id(fleet, 'fleet')}/robot/{_id(robot, 'robot')}/seen"
+
+
 def info_key(fleet: str, robot: str) -> str:
     """swarm/<fleet>/robot/<robot>/info"""
     return f"{ROOT}/{_id(fleet, 'fleet')}/robot/{_id(robot, 'robot')}/info"
@@ -130,6 +136,11 @@ def decision_sub(fleet: str = DEFAULT_FLEET, robot: str = WILD, human: int | str
     return _robot_sub("decision", fleet, robot, human)
 
 
+def seen_sub(fleet: str = DEFAULT_FLEET, robot: str = WILD) -> str:
+    """swarm/<fleet>/robot/<robot|*>/seen"""
+    return f"{ROOT}/{_id(fleet, 'fleet')}/robot/{_id(robot, 'robot', wild=True)}/seen"
+
+
 def info_sub(fleet: str = DEFAULT_FLEET, robot: str = WILD) -> str:
     """swarm/<fleet>/robot/<robot|*>/info"""
     return f"{ROOT}/{_id(fleet, 'fleet')}/robot/{_id(robot, 'robot', wild=True)}/info"
@@ -157,8 +168,8 @@ def parse_key(key: object) -> ParsedKey:
             return ParsedKey("frame", fleet, rest[0], None)
     if section == "robot" and len(rest) in (2, 3) and _ID.fullmatch(rest[0]):
         robot, kind = rest[0], rest[1]
-        if len(rest) == 2 and kind == "info":
-            return ParsedKey("info", fleet, robot, None)
+        if len(rest) == 2 and kind in ("info", "seen"):
+            return ParsedKey(kind, fleet, robot, None)
         if len(rest) == 3 and kind in HUMAN_KINDS and _HUMAN.fullmatch(rest[2]):
             human = int(rest[2])
             if human <= MAX_HUMAN_ID:

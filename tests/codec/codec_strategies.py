@@ -10,10 +10,12 @@ from codec import (
     EMBEDDING_DIM,
     MAX_HUMAN_ID,
     NUM_ACTIONS,
+    MAX_DETECTIONS,
     NUM_KEYPOINTS,
     DecisionMsg,
     EmbeddingMsg,
     FrameMsg,
+    SeenMsg,
     TruthHuman,
     TruthMsg,
     VoteMsg,
@@ -129,12 +131,19 @@ def decision_msgs(draw: st.DrawFn) -> DecisionMsg:
     )
 
 
+@st.composite
+def seen_msgs(draw: st.DrawFn) -> SeenMsg:
+    hs = draw(st.lists(humans, max_size=MAX_DETECTIONS // 16, unique=True))
+    return SeenMsg(robot=draw(ids), frame=draw(frames), ts=draw(stamps), humans=sorted(hs))
+
+
 MESSAGES = {
     "frame": frame_msgs(),
     "truth": truth_msgs(),
     "embedding": embedding_msgs(),
     "vote": vote_msgs(),
     "decision": decision_msgs(),
+    "seen": seen_msgs(),
 }
 any_msg = st.sampled_from(sorted(MESSAGES)).flatmap(lambda k: MESSAGES[k])
 
@@ -155,6 +164,7 @@ FIELDS: dict[str, dict[str, str]] = {
         **_HEADER, "human": "int", "pred": "int", "mode": "str", "n": "int",
         "voters": "strs", "weights": "bin",
     },
+    "seen": {**_HEADER, "humans": "ints"},
 }
 
 # Values of the wrong msgpack type for each wire type.

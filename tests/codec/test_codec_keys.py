@@ -25,6 +25,8 @@ from codec import (
     mode_name,
     parse_key,
     parse_mode,
+    seen_key,
+    seen_sub,
     truth_key,
     vote_key,
     vote_sub,
@@ -40,6 +42,7 @@ def test_builders_match_mission_table() -> None:
     assert vote_key("default", "r2", 0) == "swarm/default/robot/r2/vote/0"
     assert decision_key("f", "r3", 12) == "swarm/f/robot/r3/decision/12"
     assert info_key("default", "r4") == "swarm/default/robot/r4/info"
+    assert seen_key("default", "r2") == "swarm/default/robot/r2/seen"
 
 
 def test_subscriptions() -> None:
@@ -51,6 +54,8 @@ def test_subscriptions() -> None:
     assert frame_sub() == "swarm/default/sim/*/frame"
     assert frame_sub(robot="r2") == "swarm/default/sim/r2/frame"
     assert info_sub() == "swarm/default/robot/*/info"
+    assert seen_sub() == "swarm/default/robot/*/seen"
+    assert seen_sub("lab", "r3") == "swarm/lab/robot/r3/seen"
     assert fleet_sub() == "swarm/default/**"
 
 
@@ -64,6 +69,7 @@ def test_subscriptions() -> None:
         ("swarm/lab/robot/r1/vote/17", ("vote", "lab", "r1", 17)),
         ("swarm/lab/robot/r1/decision/2147483647", ("decision", "lab", "r1", 2147483647)),
         ("swarm/lab/robot/r1/info", ("info", "lab", "r1", None)),
+        ("swarm/lab/robot/r1/seen", ("seen", "lab", "r1", None)),
         ("swarm/default/sim/truth/frame", ("frame", "default", "truth", None)),
     ],
 )
@@ -80,7 +86,8 @@ def test_parse_key(key: str, parsed: tuple) -> None:
         "swarm/default/robot/r1/embedding", "swarm/default/robot/r1/embedding/-1",
         "swarm/default/robot/r1/embedding/01", "swarm/default/robot/r1/embedding/1.0",
         "swarm/default/robot/r1/embedding/2147483648", "swarm/default/robot/r1/embed/1",
-        "swarm/default/robot/r1/info/1", "swarm/default/sim/r1", "swarm/default/sim/truth/x/y",
+        "swarm/default/robot/r1/info/1", "swarm/default/robot/r1/seen/1",
+        "swarm/default/robot/*/seen", "swarm/default/sim/r1", "swarm/default/sim/truth/x/y",
         "swarm/default/robot/r1/embedding/1/", "/swarm/default/alive/r1",
         "swarm/default/robot/r 1/vote/1", "swarm/default/robot/**", "swarm//alive/r1",
         None, 5, b"swarm/default/alive/r1",
@@ -104,6 +111,8 @@ def test_parse_key_rejects(key: object) -> None:
         lambda: vote_sub(robot="**"),
         lambda: embedding_sub(human=-2),
         lambda: info_key("a" * 33, "r1"),
+        lambda: seen_key("default", "*"),
+        lambda: seen_sub(robot="**"),
     ],
 )
 def test_builders_reject(call) -> None:
@@ -120,6 +129,7 @@ def test_keys_round_trip(fleet: str, robot: str, human: int, kind: str) -> None:
     assert parse_key(frame_key(fleet, robot)) == ("frame", fleet, robot, None)
     assert parse_key(alive_key(fleet, robot)) == ("alive", fleet, robot, None)
     assert parse_key(info_key(fleet, robot)) == ("info", fleet, robot, None)
+    assert parse_key(seen_key(fleet, robot)) == ("seen", fleet, robot, None)
 
 
 def test_modes() -> None:

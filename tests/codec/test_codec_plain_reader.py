@@ -16,6 +16,7 @@ from codec import (
     decode_decision,
     decode_embedding,
     decode_frame,
+    decode_seen,
     decode_truth,
     decode_vote,
     encode,
@@ -85,3 +86,5 @@ def test_hand_built_payloads_from_the_docs_decode() -> None:
         "weights": f32(0, 0, 1, 0),
     }, use_bin_type=True))
     assert isinstance(decision, DecisionMsg) and decision.voters == ("cam7",)
+    seen = decode_seen(msgpack.packb({**head, "humans": [1, 4]}, use_bin_type=True))
+    assert seen.humans.tolist() == [1, 4]

@@ -21,6 +21,7 @@ from codec import (
     DecisionMsg,
     EmbeddingMsg,
     FrameMsg,
+    SeenMsg,
     TruthHuman,
     TruthMsg,
     VoteMsg,
@@ -334,6 +335,43 @@ def test_vote_decision_errors(kind: str, field: str, value: object, reason: str,
     assert text in str(err), str(err)
 
 
+def seen_map() -> dict[str, Any]:
+    return wire(SeenMsg(robot="r2", frame=9, ts=1.0, humans=[1, 4, 7]))
+
+
+@pytest.mark.parametrize(
+    ("value", "reason", "text"),
+    [
+        ([4, 1], "range", "seen.humans: expected sorted, distinct human ids, got [4, 1]"),
+        ([1, 1], "range", "sorted, distinct"),
+        ([-1, 2], "range", "seen.humans[0]: expected int in [0, 2147483647], got -1"),
+        ([1, 2**31], "range", "seen.humans[1]"),
+        ([1, True], "schema", "seen.humans[1]: expected int, got bool"),
+        ([1, 2.0], "schema", "seen.humans[1]: expected int, got float"),
+        (list(range(257)), "size", "seen.humans: expected at most 256 items, got 257"),
+        (b"\x01", "schema", "seen.humans: expected array, got bin"),
+        (None, "schema", "seen.humans: expected array, got nil"),
+    ],
+)
+def test_seen_errors(value: object, reason: str, text: str) -> None:
+    m = seen_map()
+    m["humans"] = value
+    err = reject("seen", m)
+    assert err.reason == reason, str(err)
+    assert text in str(err), str(err)
+
+
+def test_seen_constructor_validates() -> None:
+    with pytest.raises(CodecError) as info:
+        SeenMsg(robot="r1", frame=0, ts=0.0, humans=[3, 2])
+    assert info.value.reason == "range"
+    with pytest.raises(CodecError) as info:
+        SeenMsg(robot="r1", frame=0, ts=0.0, humans=np.zeros((2, 2), np.int64))
+    assert info.value.reason == "size"
+    ok = SeenMsg(robot="r1", frame=0, ts=0.0, humans=np.array([2, 5], np.int32))
+    assert ok.humans.dtype == np.int64 and ok.humans.tolist() == [2, 5]
+
+
 def test_constructors_validate() -> None:
     emb = np.zeros(EMBEDDING_DIM)
     with pytest.raises(CodecError, match=r"embedding\.emb: expected shape") as info:
@@ -373,6 +411,7 @@ def test_decode_sample_checks_key() -> None:
         ("swarm/default/robot/r1/embedding/3", "mismatch"),
         ("swarm/default/robot/r1/vote/2", "schema"),
         ("swarm/default/robot/r1/info", "key"),
+        ("swarm/default/robot/r1/seen", "schema"),
         ("swarm/default/alive/r1", "key"),
         ("swarm/default/robot/r1/embedding/x", "key"),
     ]:

@@ -17,6 +17,7 @@ from codec import (
     DecisionMsg,
     EmbeddingMsg,
     FrameMsg,
+    SeenMsg,
     TruthHuman,
     TruthMsg,
     VoteMsg,
@@ -25,6 +26,7 @@ from codec import (
     decode_embedding,
     decode_frame,
     decode_sample,
+    decode_seen,
     decode_truth,
     decode_vote,
     encode,
@@ -59,6 +61,8 @@ def make_all() -> list[codec.Message]:
                 mode="collective-3", probs=[0.1, 0.8, 0.05, 0.05]),
         DecisionMsg(robot="r2", human=3, frame=120, ts=2.0, pred=1, mode="ego", n=2,
                     voters=("r1", "r2"), weights=[0.0, 1.5, 0.5, 0.0]),
+        SeenMsg(robot="r2", frame=120, ts=2.0, humans=[3, 7]),
+        SeenMsg(robot="r3", frame=120, ts=2.0, humans=[]),
     ]
 
 
@@ -67,7 +71,7 @@ def test_round_trip(msg: codec.Message) -> None:
     payload = encode(msg)
     specific = {
         "frame": decode_frame, "truth": decode_truth, "embedding": decode_embedding,
-        "vote": decode_vote, "decision": decode_decision,
+        "vote": decode_vote, "decision": decode_decision, "seen": decode_seen,
     }[msg.KIND]
     assert specific(payload) == msg
     assert decode(msg.KIND, payload) == msg
@@ -130,6 +134,15 @@ def test_truth_defaults() -> None:
     assert t.robot == "sim" and t.humans == () and t.v == SCHEMA_VERSION
     assert decode_truth(encode(t)) == t
     assert make_all()[1].by_human()[7].future.shape == (0,)
+
+
+def test_seen_on_the_wire_is_a_plain_int_array() -> None:
+    msg = make_all()[5]
+    m = msgpack.unpackb(encode(msg), raw=False)
+    assert m == {"v": 1, "robot": "r2", "frame": 120, "ts": 2.0, "humans": [3, 7]}
+    assert key_of(msg, "lab") == "swarm/lab/robot/r2/seen"
+    empty = decode_seen(encode(make_all()[6]))
+    assert empty.humans.dtype == np.int64 and empty.humans.shape == (0,)
 
 
 def test_vote_n_robots() -> None:
