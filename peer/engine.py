@@ -6,9 +6,10 @@ sample and liveliness change to this engine, publishes what lands in ``outbox`` 
 thread, so nothing needs a lock, and tests drive it with a fake clock and fake perception.
 
 Per own frame k (see peer/gather.py for the gathering rules):
-  decode + check -> embed every seen human -> publish embeddings -> gather the other live
-  robots' embeddings -> decide each seen human (ego / collective-n) -> publish votes -> gather
-  votes -> consensus over own + received votes for every human anyone voted on -> publish
+  decode + check -> publish `seen` (the humans detected; at once, through ``publish_now``)
+  -> embed every seen human -> publish embeddings -> gather the other live robots' embeddings
+  -> decide each seen human (ego / collective-n) -> publish votes -> gather votes
+  -> consensus over own + received votes for every human anyone voted on -> publish
   decisions.
 Every message from another robot first passes the Bernoulli drop, then the codec's strict
 decoding, then the guard; nothing rejected reaches a model or the consensus.
@@ -30,6 +31,7 @@ from codec import (
     DecisionMsg,
     EmbeddingMsg,
     Message,
+    SeenMsg,
     VoteMsg,
     decode_sample,
     parse_key,
@@ -38,7 +40,7 @@ from peer import guard as G
 from peer.config import PeerConfig
 from peer.drops import DropInjector
 from peer.frames import observation_from_msg
-from peer.gather import EMB, VOTE, FrameGather, Round
+from peer.gather import EMB, SEEN, VOTE, FrameGather, Round
 from peer.logs import EventLog
 from peer.membership import Membership
 from peer.perception import OwnVote, Perception
@@ -71,6 +73,8 @@ class Engine:
         self.gather = FrameGather(deadline_s=cfg.deadline_s, vote_deadline_s=cfg.vote_deadline_s,
                                   grace_s=cfg.grace_s)
         self.outbox: list[Message] = []
+        # Set by the node: publish the outbox now (the `seen` message must not wait for the GCN).
+        self.publish_now: Callable[[], None] | None = None
         self.started = clock()
         self.last_frame: int | None = None
         self.episodes = 0
@@ -88,6 +92,7 @@ class Engine:
         self._own_votes: dict[int, dict[int, OwnVote]] = {}
         self._frame_ts: dict[int, float] = {}
         self._ready_ms: dict[int, float] = {}  # frame publication -> own embeddings sent
+        self._rx_ms: dict[int, float] = {}  # frame publication -> frame taken in
 
     # -- inputs ------------------------------------------------------------------------------
     def on_liveliness(self, key: str, alive: bool) -> None:
@@ -119,7 +124,7 @@ class Engine:
             if parsed.kind == "frame":
                 if parsed.robot == self.me:
                     self._own_frame(key, payload, now)
-            elif parsed.kind in (EMB, VOTE):
+            elif parsed.kind in (EMB, VOTE, SEEN):
                 self._other(parsed.kind, parsed.robot, key, payload, now)
         except Exception:  # a bug must not kill the robot: count, log, go on
             self.errors += 1
@@ -156,11 +161,14 @@ class Engine:
         self.last_frame = f
         self.guard.advance(f)
         self._frame_ts[f] = float(msg.ts)
+        self._rx_ms[f] = (self.wall() - float(msg.ts)) * 1000.0
         if len(self._frame_ts) > 64:
             for old in sorted(self._frame_ts)[:-32]:
                 del self._frame_ts[old]
                 self._ready_ms.pop(old, None)
+                self._rx_ms.pop(old, None)
         obs = observation_from_msg(msg)
+        self._announce(f, obs.humans())
         try:
             embs = self.perception.embed(obs)
         except Exception:
@@ -182,6 +190,22 @@ class Engine:
         self.gather.start(f, {int(h) for h in embs}, set(self.membership.peers()), now)
         self._run_steps(now)
 
+    def _announce(self, frame: int, humans: list[int]) -> None:
+        """Tell the others at once which humans we see (so they know what not to wait for)."""
+        try:
+            self._send(SeenMsg(robot=self.me, frame=frame, ts=self.wall(),
+                               humans=sorted({int(h) for h in humans if h >= 0})))
+        except CodecError as exc:  # e.g. more humans than the wire allows: the others fall back
+            self.errors += 1
+            log.error("%s: seen message of frame %d invalid: %s", self.me, frame, exc)
+            return
+        if self.publish_now is not None:
+            try:
+                self.publish_now()
+            except Exception:
+                self.errors += 1
+                log.exception("%s: publishing seen of frame %d failed", self.me, frame)
+
     def _new_episode(self, f: int) -> None:
         log.info("%s: frame index went back to %d (after %s): new episode", self.me, f,
                  self.last_frame)
@@ -192,6 +216,7 @@ class Engine:
         self._own_votes.clear()
         self._frame_ts.clear()
         self._ready_ms.clear()
+        self._rx_ms.clear()
         self.modes.clear()
         self.last_frame = None
 
@@ -208,13 +233,16 @@ class Engine:
         except CodecError as exc:
             self.guard.reject(exc.reason, kind, str(exc))
             return
+        # A seen message is per frame, not per human: -1 stands for "no human" in the guard's
+        # replay memory.
+        h = -1 if kind == SEEN else int(msg.human)
         reason = self.guard.admit(kind, key_robot=robot, msg_robot=msg.robot,
-                                  frame=int(msg.frame), human=int(msg.human))
+                                  frame=int(msg.frame), human=h)
         if reason is not None:
             return
         self.rx[kind] += 1
-        item = msg.emb if kind == EMB else msg
-        f, h = int(msg.frame), int(msg.human)
+        item = msg.emb if kind == EMB else msg.humans.tolist() if kind == SEEN else msg
+        f = int(msg.frame)
         self.gather.add(kind, robot, f, h, item, now)
         rnd = self.gather.rounds.get(f)
         if kind == EMB and rnd is not None and rnd.decided and robot in rnd.emb.get(h, {}):
@@ -310,8 +338,8 @@ class Engine:
                 vote_timeout=rnd.vote_timed_out,
                 phase1_ms=round(((rnd.t_emb_done or rnd.t_start) - rnd.t_start) * 1000, 3),
                 margins_ms=[_r(_ms(rnd.margin_likely_s)), _r(_ms(rnd.margin_unlikely_s))],
-                missing=rnd.missing,
-                ready_ms=_r(self._ready_ms.get(rnd.frame)),
+                missing=rnd.missing, silent=rnd.silent,
+                rx_ms=_r(self._rx_ms.get(rnd.frame)), ready_ms=_r(self._ready_ms.get(rnd.frame)),
                 latency_ms=round(lat, 3) if lat is not None else None)
         if decided:
             self.frames_decided += 1

@@ -2,42 +2,52 @@
 
 A robot's work on frame k runs in two gathering phases:
 
-1. **embeddings**: from the moment its own frame k arrives it waits for the other *live*
-   robots' embeddings (membership snapshot taken then) of the humans it sees; then it decides
-   (ego or collective-n) and votes;
+1. **embeddings**: from the moment its own frame k arrives (and is embedded) it waits for the
+   other *live* robots' embeddings (membership snapshot taken then) of the humans it sees;
+   then it decides (ego or collective-n) and votes;
 2. **votes**: it waits for the votes of the robots expected to vote; then it runs the
    consensus.
 
-A robot that does not see a human sends nothing for it, and a lost message never comes, so
-silence cannot be told from delay; the waits are bounded in two ways.
+**Announced peers.** Every robot publishes a small ``seen`` message (docs/wire.md) as soon as
+its frame arrives, before its GCN runs: the humans it sees in that frame. Once peer j's
+``seen`` for frame k is here, phase 1 waits for exactly the embeddings j announced of humans
+we see too (nothing we need: j is not waited for at all), and phase 2 for j's votes on every
+human it announced (none: j is not expected to vote). An announced message that does not come
+was lost or is slow: it is waited for like a *likely* one below (fixed: to the deadline;
+adaptive: the likely margin).
 
-* **Fixed** (``grace`` given, e.g. ``--grace-ms``): a peer that delivered a human in the
-  previous round (*likely*: sight changes slowly) is waited for up to ``deadline``, any other
-  live peer up to ``grace`` after our own frame; in phase 2 every expected voter up to
-  ``vote_deadline``. With ``grace == deadline`` every live peer is waited for to the deadline:
-  with no loss, exactly what an in-process run computes.
+**Silent peers** (no ``seen`` for frame k: lost, late, or a tool that never sends it). A robot
+that does not see a human sends nothing for it, and a lost message never comes, so silence
+cannot be told from delay; the waits are bounded in two ways.
+
+* **Fixed** (``grace`` given, e.g. ``--grace-ms``): a peer that delivered (or announced) a
+  human in the previous round (*likely*: sight changes slowly) is waited for up to
+  ``deadline``, any other live peer up to ``grace`` after our own frame; in phase 2 every
+  expected voter up to ``vote_deadline``. With ``grace == deadline`` every live peer is
+  waited for to the deadline: with no loss, exactly what an in-process run computes.
 * **Adaptive** (default): robots process one frame at the same time, so their messages of a
   round arrive close together. A pending peer is waited for until a margin after the latest
-  arrival of the round (or our own start / vote): a *likely* one for ``1.5 x p99(lag) + 1 ms``,
-  lag being how long after our own frame the peers' embeddings have been arriving (late ones
-  included), the others for the *straggle* margin ``1.5 x p95(spread) + 0.5 ms``, spread
-  being last minus first arrival among the peers in a round (the spread of the lags until
-  enough such rounds were seen). Both within [1-2 ms, deadline]; until ten lags have been
-  seen, the fixed rule with ``grace = deadline`` applies.
+  embedding arrival of the round (or our own start / vote): a *likely* one for
+  ``1.5 x p99(lag) + 1 ms``, lag being how long after our own frame the peers' embeddings
+  have been arriving (late ones included), the others for the *straggle* margin
+  ``1.5 x p95(spread) + 0.5 ms``, spread being last minus first arrival among the peers in a
+  round (the spread of the lags until enough such rounds were seen). Both within [1-2 ms,
+  deadline]; until ten lags have been seen, the fixed rule with ``grace = deadline`` applies.
 
-With no previous round (first frame, or a peer joined since) every live peer counts as
+With no previous round (first frame, or a peer joined since) every live silent peer counts as
 likely. When we see nobody, "delivered" means any embedding of that peer for the frame.
-Phase 2 expects a vote from every peer heard (on each human it embedded; an embedding that
-comes late still announces a vote) and from every peer that voted in the previous round (its
-embedding may have been lost); with nobody to expect and no vote yet, the adaptive rule
-still gives a robot that just came into view a likely margin to vote. The vote
-deadline counts from the later of our vote and the phase-1 deadline (a peer may still be
-gathering until then); a voter whose vote would be our only one for a human (we do not see
-it, nobody else voted) is waited for to that deadline. Everything that arrives before a
-phase ends is used.
+Phase 2 expects a vote from every announced peer that sees someone, and from every silent
+peer heard (on each human it embedded; an embedding that comes late still announces a vote)
+or that voted in the previous round (its embedding may have been lost); with no voter to
+expect, no vote yet and some peer silent, the adaptive rule still gives a robot that just came
+into view a likely margin to vote. The vote deadline counts from the later of our vote and the
+phase-1 deadline (a peer may still be gathering until then); a voter whose vote would be our
+only one for a human (we do not see it, nobody else voted) is waited for to that deadline.
+Everything that arrives before a phase ends is used.
 
 Messages for a frame whose own frame has not arrived yet are buffered (bounded by the guard's
-future window and by ``max_pending``); messages for a round already finished count as late.
+future window and by ``max_pending``); messages for a round already finished count as late
+(an embedding is late once phase 1 is over; a ``seen`` or a vote only once the round is).
 Nothing here touches Zenoh or a clock of its own: the caller passes ``now``.
 """
 
@@ -51,6 +61,7 @@ import numpy as np
 
 EMB = "embedding"
 VOTE = "vote"
+SEEN = "seen"  # payload: the frozenset of humans the robot announced
 PHASE_EMB = "emb"
 PHASE_VOTE = "vote"
 PHASE_DONE = "done"
@@ -75,6 +86,7 @@ class Round:
     emb: dict[int, dict[str, Any]] = field(default_factory=dict)  # human -> robot -> payload
     votes: dict[int, dict[str, Any]] = field(default_factory=dict)
     heard: set[str] = field(default_factory=set)  # robots that sent an embedding for this frame
+    seen: dict[str, frozenset[int]] = field(default_factory=dict)  # robot -> humans announced
     arrivals: dict[str, float] = field(default_factory=dict)  # robot -> first embedding
     last_emb: float | None = None  # latest embedding arrival in phase 1
     last_vote: float | None = None  # latest vote arrival
@@ -82,6 +94,7 @@ class Round:
     emb_timed_out: bool = False  # phase 1 ended at the hard deadline
     vote_timed_out: bool = False  # phase 2 ended with an expected vote missing
     missing: list[str] = field(default_factory=list)  # expected peers given up in phase 1
+    silent: list[str] = field(default_factory=list)  # expected peers with no `seen` by then
     t_emb_done: float | None = None
     vote_deadline: float | None = None
     prev_voters: set[str] = field(default_factory=set)  # voted in the previous round
@@ -96,6 +109,9 @@ class Round:
     def add(self, kind: str, robot: str, human: int, payload: Any,
             now: float | None = None) -> None:
         t = self.t_start if now is None else max(now, self.t_start)
+        if kind == SEEN:
+            self.seen[robot] = frozenset(int(h) for h in payload)
+            return
         if kind == EMB:
             if robot not in self.arrivals:
                 self.arrivals[robot] = t
@@ -108,8 +124,10 @@ class Round:
             self.votes.setdefault(int(human), {})[robot] = payload
 
     def humans_of(self, robot: str) -> set[int]:
-        """The humans ``robot`` is known to see this frame (it embedded or voted on them)."""
-        known = {h for h, by in self.emb.items() if robot in by}
+        """The humans ``robot`` is known to see this frame (it announced, embedded or voted
+        on them)."""
+        known = set(self.seen.get(robot, ()))
+        known |= {h for h, by in self.emb.items() if robot in by}
         known |= {h for h, by in self.votes.items() if robot in by}
         return known
 
@@ -132,6 +150,11 @@ class Round:
         """(peer, likely) for every expected peer that has not delivered what we need."""
         out = []
         for j in sorted(self.expected):
+            if j in self.seen:
+                # Announced: exactly the embeddings of humans we see too, nothing else.
+                if any(j not in self.emb.get(h, {}) for h in self.seen[j] & self.mine):
+                    out.append((j, True))
+                continue
             lk = False
             missing = False
             for k in self._keys():
@@ -156,6 +179,7 @@ class Round:
         self.phase = PHASE_VOTE
         self.t_emb_done = now
         self.missing = [j for j, _ in self.pending()]
+        self.silent = sorted(self.expected - set(self.seen))
         # The peers may spend up to their own phase-1 deadline before voting: count from the
         # later of that and now.
         self.vote_deadline = max(now, self.deadline) + self.vote_deadline_s
@@ -163,21 +187,23 @@ class Round:
 
     @property
     def voters(self) -> set[str]:
-        """Whose votes phase 2 waits for: peers heard (so far, late ones too) and the
-        previous round's voters, among the expected."""
-        return self.expected & (self.heard | self.prev_voters)
+        """Whose votes phase 2 waits for, among the expected: announced peers that see
+        someone; silent peers heard (so far, late ones too) or that voted last round."""
+        announced = {j for j in self.expected if self.seen.get(j)}
+        silent = self.expected - set(self.seen)
+        return announced | (silent & (self.heard | self.prev_voters))
 
     def _vote_pending(self) -> list[tuple[str, str]]:
         """(voter, how) for every expected voter whose votes are incomplete; how: "only" (its
         votes are all we could get for some human: we do not see it, nobody else voted),
-        "heard" (it embedded this round) or "prev" (it only voted last round)."""
+        "heard" (it announced or embedded this round) or "prev" (it only voted last round)."""
         out = []
-        for j in sorted(self.voters & self.expected):
+        for j in sorted(self.voters):
             known = self.humans_of(j)
             # A peer that voted last round but was not heard this one: wait for one vote.
             if known and all(j in self.votes.get(h, {}) for h in known):
                 continue
-            if j in self.heard:
+            if j in self.heard or j in self.seen:
                 only = any(h not in self.mine and not self.votes.get(h) for h in known)
                 out.append((j, "only" if only else "heard"))
             else:
@@ -198,7 +224,8 @@ class Round:
     def _anyone_limit(self) -> float | None:
         """Adaptive: with nobody to wait for and no vote yet (we saw nobody and heard nobody),
         give a robot that just came into view a likely margin to vote."""
-        if not self.adaptive or self.voters or any(self.votes.values()):
+        if (not self.adaptive or self.voters or any(self.votes.values())
+                or self.expected <= set(self.seen)):
             return None
         assert self.vote_deadline is not None and self.t_emb_done is not None
         return min(self.vote_deadline, self.t_emb_done + self.margin_likely_s)  # type: ignore
@@ -249,8 +276,12 @@ class Round:
     def delivered(self) -> dict[int, set[str]]:
         """What the next round takes as `likely`: per human (ANY, VOTED) who delivered."""
         out = {h: set(by) for h, by in self.emb.items()}
-        out[ANY] = set(self.heard)
-        out[VOTED] = {j for by in self.votes.values() for j in by}
+        for j, hs in self.seen.items():
+            for h in hs:
+                out.setdefault(h, set()).add(j)
+        sighted = {j for j, hs in self.seen.items() if hs}
+        out[ANY] = self.heard | sighted
+        out[VOTED] = {j for by in self.votes.values() for j in by} | sighted
         return out
 
 
@@ -362,7 +393,7 @@ class FrameGather:
             if rnd.phase == PHASE_DONE or (kind == EMB and rnd.phase == PHASE_VOTE):
                 # Too late for this round's decision; an embedding is still kept: it tells who
                 # saw whom (next round's `likely`), and the caller may record it for later
-                # windows.
+                # windows. A `seen` in phase 2 is not late: it names the votes to wait for.
                 if kind == EMB:
                     rnd.add(kind, robot, human, payload, now)
                 self.late += 1

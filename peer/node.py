@@ -27,6 +27,7 @@ from codec import (
     frame_key,
     info_key,
     key_of,
+    seen_sub,
     vote_sub,
 )
 from peer.engine import Engine
@@ -83,11 +84,13 @@ class PeerNode:
                                                    history=True))
             entities.append(session.declare_subscriber(frame_key(cfg.fleet, cfg.robot),
                                                        self._on_data))
-            for sub_key in (embedding_sub(cfg.fleet), vote_sub(cfg.fleet)):
+            for sub_key in (seen_sub(cfg.fleet), embedding_sub(cfg.fleet), vote_sub(cfg.fleet)):
                 entities.append(session.declare_subscriber(sub_key, self._on_data,
                                                            allowed_origin=remote))
             entities.append(session.declare_queryable(info_key(cfg.fleet, cfg.robot),
                                                       self._on_query))
+            # `seen` goes out the moment a frame arrives, before the GCN (peer/gather.py).
+            eng.publish_now = lambda: self._publish(session)
             # The token last: "alive" means ready to take frames, embeddings and votes.
             token = liv.declare_token(alive_key(cfg.fleet, cfg.robot))
             eng.events.started({"fleet": cfg.fleet, "zid": self.zid, "drop": cfg.drop,

@@ -8,9 +8,9 @@ from hypothesis.extra import numpy as hnp
 
 from codec import (
     EMBEDDING_DIM,
+    MAX_DETECTIONS,
     MAX_HUMAN_ID,
     NUM_ACTIONS,
-    MAX_DETECTIONS,
     NUM_KEYPOINTS,
     DecisionMsg,
     EmbeddingMsg,

@@ -60,7 +60,7 @@ def kinds(msgs):
 def test_full_round_with_two_peers():
     eng, _clock, out = make()
     own(eng, 0)
-    assert kinds(eng.drain()) == ["embedding"]
+    assert kinds(eng.drain()) == ["seen", "embedding"]
     emb(eng, "r2", 0)
     assert eng.drain() == []  # still waiting for r3
     emb(eng, "r3", 0)
@@ -93,7 +93,7 @@ def test_deadline_falls_back_and_mode_changes_are_logged():
     emb(eng, "r2", 1)
     clock.t += 0.039
     eng.poll()
-    assert kinds(eng.drain()) == ["embedding"]
+    assert kinds(eng.drain()) == ["seen", "embedding"]
     clock.t += 0.002  # past the 40 ms deadline
     eng.poll()
     sent = eng.drain()
@@ -115,7 +115,7 @@ def test_deadline_falls_back_and_mode_changes_are_logged():
 def test_unseen_human_decided_from_votes_only():
     eng, _clock, out = make(peers=("r2",))
     own(eng, 0, humans=())
-    assert eng.drain() == []
+    assert kinds(eng.drain()) == ["seen"]  # seeing nobody is announced too
     emb(eng, "r2", 0, human=5)
     vote(eng, "r2", 0, human=5, pred=3)
     sent = eng.drain()
@@ -175,7 +175,7 @@ def test_drop_all_means_ego_and_counted():
     clock.t += 0.05
     eng.poll()
     sent = eng.drain()
-    assert kinds(sent)[:2] == ["embedding", "vote"] and sent[1].mode == "ego"
+    assert kinds(sent)[:3] == ["seen", "embedding", "vote"] and sent[2].mode == "ego"
 
 
 def test_peer_leaving_ends_the_wait():
