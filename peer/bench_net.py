@@ -165,25 +165,25 @@ def measure_network(args: argparse.Namespace) -> dict[str, Any]:
             raise RuntimeError(f"echo did not start: {echo.stderr_tail()}")
         session = _open(spec.hub, loop_endpoint(0))
         pongs: queue.SimpleQueue = queue.SimpleQueue()
-        sub = session.declare_subscriber(PONG_KEY.format(fleet=spec.fleet),
-                                         lambda s: pongs.put(time.perf_counter()))
+        sub = session.declare_subscriber(
+            PONG_KEY.format(fleet=spec.fleet),
+            lambda s: pongs.put((time.perf_counter(), s.payload.to_bytes()[:8])))
         ping = session.declare_publisher(PING_KEY.format(fleet=spec.fleet), express=True)
         time.sleep(0.5)
         swarm.start_sim()
-        payload = bytes(600)  # about an embedding message
+        body = bytes(592)  # with the 8-byte sequence number: about an embedding message
         t0 = time.monotonic()
         k = 0
         while swarm.sim is not None and swarm.sim.alive() and time.monotonic() - t0 < seconds + 90:
             # Half a period off the frames' phase would be kinder; same pace is what we want.
             t_next = t0 + k * 0.1
             time.sleep(max(0.0, t_next - time.monotonic()))
+            seq = k.to_bytes(8, "little")
             t = time.perf_counter()
-            ping.put(payload)
-            try:
-                got = pongs.get(timeout=0.09)
-                rtts.append(got - t)
-            except queue.Empty:
-                pass
+            ping.put(seq + body)
+            rtt = _await_pong(pongs, seq, t, 0.09)
+            if rtt is not None:
+                rtts.append(rtt)
             k += 1
         sub.undeclare()
         ping.undeclare()
@@ -203,6 +203,24 @@ def measure_network(args: argparse.Namespace) -> dict[str, Any]:
     return {"e2e_ms": {**_stats(lat), "robots": robots, "scenario": spec.scenario,
                        "seconds": seconds},
             "zenoh_rtt_ms": _stats(rtts[warm_frames:], 1000.0)}
+
+
+def _await_pong(pongs: queue.SimpleQueue, seq: bytes, t_sent: float,
+                timeout_s: float) -> float | None:
+    """Round trip of the ping numbered ``seq``, None if it is not back within the timeout.
+    A pong of an earlier ping (it came back after its own timeout) is skipped, never paired
+    with this one."""
+    end = t_sent + timeout_s
+    while True:
+        left = end - time.perf_counter()
+        if left <= 0:
+            return None
+        try:
+            t_got, tag = pongs.get(timeout=left)
+        except queue.Empty:
+            return None
+        if tag == seq:
+            return t_got - t_sent
 
 
 _NET_CACHE: dict[int, dict[str, Any]] = {}

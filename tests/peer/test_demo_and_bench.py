@@ -45,3 +45,16 @@ def test_codec_bench_keys():
     assert set(res["encode"]) >= {"p50", "p99"} and set(res["decode"]) >= {"p50", "p99"}
     assert res["encode"]["p50"] > 0
     assert {"codec_us", "e2e_ms", "zenoh_rtt_ms"} <= set(MEASUREMENTS)
+
+
+def test_rtt_pairs_a_ping_with_its_own_pong_only():
+    import queue
+
+    from peer.bench_net import _await_pong
+
+    q: queue.SimpleQueue = queue.SimpleQueue()
+    q.put((10.5, (3).to_bytes(8, "little")))  # the late pong of ping 3
+    q.put((10.002, (4).to_bytes(8, "little")))
+    # 10.5 is a stale timestamp: pairing it with ping 4 would give a wrong round trip.
+    assert _await_pong(q, (4).to_bytes(8, "little"), 10.0, 1e9) == pytest.approx(0.002)
+    assert _await_pong(q, (5).to_bytes(8, "little"), 0.0, 0.0) is None  # timed out
