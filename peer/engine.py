@@ -337,6 +337,8 @@ class Engine:
                 live_peers=len(rnd.expected), emb_timeout=rnd.emb_timed_out,
                 vote_timeout=rnd.vote_timed_out,
                 phase1_ms=round(((rnd.t_emb_done or rnd.t_start) - rnd.t_start) * 1000, 3),
+                last_seen_ms=_r(_since(rnd.last_seen, rnd.t_start)),
+                last_emb_ms=_r(_since(rnd.last_emb, rnd.t_start)),
                 margins_ms=[_r(_ms(rnd.margin_likely_s)), _r(_ms(rnd.margin_unlikely_s))],
                 missing=rnd.missing, silent=rnd.silent,
                 rx_ms=_r(self._rx_ms.get(rnd.frame)), ready_ms=_r(self._ready_ms.get(rnd.frame)),
@@ -401,6 +403,11 @@ def _put(table: dict, key: Any, value: Any) -> None:
 
 def _ms(x: float | None) -> float | None:
     return None if x is None else x * 1000.0
+
+
+def _since(t: float | None, t0: float) -> float | None:
+    """ms from t0 to t (None if t is)."""
+    return None if t is None else (t - t0) * 1000.0
 
 
 def _r(x: float | None) -> float | None:

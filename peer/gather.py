@@ -87,6 +87,7 @@ class Round:
     votes: dict[int, dict[str, Any]] = field(default_factory=dict)
     heard: set[str] = field(default_factory=set)  # robots that sent an embedding for this frame
     seen: dict[str, frozenset[int]] = field(default_factory=dict)  # robot -> humans announced
+    last_seen: float | None = None  # latest `seen` arrival (diagnostics)
     arrivals: dict[str, float] = field(default_factory=dict)  # robot -> first embedding
     last_emb: float | None = None  # latest embedding arrival in phase 1
     last_vote: float | None = None  # latest vote arrival
@@ -111,6 +112,7 @@ class Round:
         t = self.t_start if now is None else max(now, self.t_start)
         if kind == SEEN:
             self.seen[robot] = frozenset(int(h) for h in payload)
+            self.last_seen = t if self.last_seen is None else max(self.last_seen, t)
             return
         if kind == EMB:
             if robot not in self.arrivals:
