@@ -21,3 +21,40 @@ BASELINES: list[tuple[str, str, float]] = [
     ("1D-CNN", "cnn1d", 63.31),
     ("Collective-GRU + Consensus", "consensus", 88.5),
 ]
+
+# Table 2: per-robot breakdown of scenario 3 (3 robots in the paper).
+ROBOTS: dict[str, dict[str, float]] = {
+    "r1": {"gnn": 69.2, "ego_t": 76.1, "ego_h": 72.3, "collective_t": 86.3,
+           "collective_h": 86.1, "consensus": 88.5},
+    "r2": {"gnn": 72.90, "ego_t": 79.2, "ego_h": 75.1, "collective_t": 91.8,
+           "collective_h": 90.5, "consensus": 88.5},
+    "r3": {"gnn": 70.1, "ego_t": 77.8, "ego_h": 73.10, "collective_t": 88.5,
+           "collective_h": 87.8, "consensus": 88.5},
+    "overall": {"gnn": 70.73, "ego_t": 77.7, "ego_h": 73.5, "collective_t": 88.87,
+                "collective_h": 88.1, "consensus": 88.5},
+}
+
+# Packet loss on a static 4-robot setup: model -> drop -> (samples, accuracy %).
+LOSS: dict[str, dict[float, tuple[int, float | None]]] = {
+    "gnn": {0.0: (164, 84.2), 0.3: (164, 84.1)},
+    "ego": {0.0: (155, 86.5), 0.3: (155, 86.45)},
+    "collective-2": {0.0: (0, None), 0.3: (55, 90.3)},
+    "collective-3": {0.0: (39, 91.1), 0.3: (47, 94.1)},
+    "collective-4": {0.0: (97, 96.2), 0.3: (13, 93.1)},
+    "consensus": {0.0: (97, 96.2), 0.3: (13, 93.1)},
+}
+
+# Several humans (the paper trained on the yellow worker only): robot -> model -> per human.
+HUMANS: dict[str, dict[str, tuple[float, float, float]]] = {
+    "r1": {"gnn": (70.22, 65.6, 63.33), "ego": (73.21, 68.8, 64.3),
+           "collective": (73.12, 68.7, 64.1), "consensus": (78.4, 70.3, 69.6)},
+    "r2": {"gnn": (74.6, 66.12, 66.4), "ego": (79.1, 60.2, 68.1),
+           "collective": (84.4, 73.4, 71.9), "consensus": (79.5, 72.1, 69.9)},
+    "r3": {"gnn": (72.45, 70.4, 62.1), "ego": (78.9, 71.4, 63.9),
+           "collective": (82.7, 77.3, 68.23), "consensus": (79.1, 72.3, 68.1)},
+    "r4": {"gnn": (70.7, 66.1, 71.1), "ego": (74.07, 66.4, 74.2),
+           "collective": (74.23, 69.2, 74.0), "consensus": (79.8, 71.0, 69.1)},
+}
+
+# Spearman's rho against accuracy (the paper: p < .04 for both).
+CORRELATION: dict[str, float] = {"visibility": 0.53, "confidence": 0.71}

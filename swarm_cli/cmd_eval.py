@@ -39,6 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         q.add_argument("--json", type=Path, default=None, metavar="PATH")
         q.add_argument("--workers", type=int, default=None, help="simulator worker processes")
         q.set_defaults(func=run_scenarios if name == "scenarios" else run_baselines)
+    from swarm_cli.cmd_studies import register_studies
+
+    register_studies(sub)
 
 
 def _pct(x: float) -> str:

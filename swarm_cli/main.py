@@ -22,6 +22,7 @@ SUBCOMMANDS: dict[str, str] = {
     "sim": "swarm_cli.cmd_sim",
     "demo": "swarm_cli.cmd_demo",
     "watch": "swarm_cli.cmd_watch",
+    "plot": "swarm_cli.cmd_plot",
 }
 
 

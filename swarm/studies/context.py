@@ -1,0 +1,115 @@
+"""What every study gets: the bank, a source of fresh episodes, the cache, the options.
+
+Episodes come from an :class:`EpisodeSource` that the caller provides (the CLI wraps
+``sim_bridge``; tests pass synthetic episodes), so that ``swarm`` keeps not importing the
+simulator. Evaluation episodes are requested with purpose ``"eval"`` and the study seed,
+training episodes of on-demand banks with purpose ``"train"`` and the training seed: the
+source derives disjoint simulator seeds from (seed, scenario, purpose).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+from swarm.bundle import ModelBank
+from swarm.data.episode import Episode
+
+log = logging.getLogger(__name__)
+
+
+class EpisodeSource(Protocol):
+    def __call__(self, *, scenario: int, robots: int, humans: int, episodes: int, seed: int,
+                 purpose: str, desc: str) -> list[Episode]: ...
+
+
+@dataclass(frozen=True)
+class EpisodeRequest:
+    scenario: int
+    robots: int
+    humans: int
+    episodes: int
+    seed: int
+    purpose: str = "eval"
+
+    def __post_init__(self) -> None:
+        if self.purpose not in ("eval", "train"):
+            raise ValueError(f"purpose must be 'eval' or 'train', got {self.purpose!r}")
+        if self.episodes < 1 or self.robots < 1 or self.humans < 1:
+            raise ValueError("episodes, robots and humans must be >= 1")
+
+
+@dataclass(frozen=True)
+class TrainBudget:
+    """How on-demand banks are trained (reduced so that ``swarm eval all`` fits on 2 cores)."""
+
+    episodes: int = 20          # training episodes per scenario (the last 20 % validate)
+    scenarios: tuple[int, ...] = (3,)
+    budget_s: float = 120.0     # wall-clock cap of all training stages of one bank
+    seed: int = 0               # training seed (never the study's evaluation seed's episodes)
+
+    def __post_init__(self) -> None:
+        if self.episodes < 2:
+            raise ValueError("on-demand training needs at least 2 episodes per scenario")
+        if self.budget_s <= 0:
+            raise ValueError("budget_s must be positive")
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"episodes": self.episodes, "scenarios": list(self.scenarios),
+                "budget_s": self.budget_s, "seed": self.seed}
+
+
+@dataclass
+class StudyContext:
+    source: EpisodeSource
+    seed: int
+    episodes: int
+    bank_path: str | None = None          # None: the packaged default bank
+    out: Path | None = None               # figures and logs go here when set
+    cache_dir: Path = field(default_factory=lambda: Path.home() / ".cache" / "swarm")
+    train: TrainBudget = field(default_factory=TrainBudget)
+    progress: bool = True
+    options: dict[str, Any] = field(default_factory=dict)
+    _episodes: dict[EpisodeRequest, list[Episode]] = field(default_factory=dict, repr=False)
+    _bank: ModelBank | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1:
+            raise ValueError("episodes must be >= 1")
+
+    def bank(self) -> ModelBank:
+        """The shipped (or --weights) bank, loaded once."""
+        if self._bank is None:
+            self._bank = ModelBank.load(self.bank_path)
+        return self._bank
+
+    def fetch(self, req: EpisodeRequest) -> list[Episode]:
+        """Episodes for ``req``, generated once per run and shared between studies."""
+        if req not in self._episodes:
+            desc = f"{req.purpose} s{req.scenario} {req.robots}r {req.humans}h"
+            self._episodes[req] = self.source(
+                scenario=req.scenario, robots=req.robots, humans=req.humans,
+                episodes=req.episodes, seed=req.seed, purpose=req.purpose, desc=desc)
+        return self._episodes[req]
+
+    def eval_episodes(self, scenario: int, robots: int = 4, humans: int = 1,
+                      episodes: int | None = None) -> list[Episode]:
+        return self.fetch(EpisodeRequest(scenario, robots, humans, episodes or self.episodes,
+                                         self.seed, "eval"))
+
+    def option(self, name: str, default: Any) -> Any:
+        v = self.options.get(name)
+        return default if v is None else v
+
+
+@dataclass
+class StudyResult:
+    """A study's JSON payload, its markdown table(s) and the figures it drew."""
+
+    name: str
+    payload: dict[str, Any]
+    markdown: str
+    figures: list[Path] = field(default_factory=list)
+    command: str = ""

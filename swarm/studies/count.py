@@ -1,0 +1,52 @@
+"""``count``: accuracy against the number of robots, 1 to 6, on scenario 3.
+
+One bank with collective models up to n = 6, trained on demand on 6-robot episodes (cached).
+Each count k uses the first k robots of the same fresh 6-robot episodes, so every count sees
+the same worker trajectories. With one robot there is no collective mode (collective_t "-"),
+and the consensus is that robot's ego vote.
+"""
+
+from __future__ import annotations
+
+from tqdm import tqdm
+
+from swarm.config import BankConfig
+from swarm.evaluate import predict_episode
+from swarm.studies.cache import Variant, get_bank
+from swarm.studies.context import StudyContext, StudyResult
+from swarm.studies.episodes import first_robots
+from swarm.studies.metrics import pooled
+from swarm.studies.tables import clean, paired_table
+
+SCENARIO = 3
+MAX_ROBOTS = 6
+COLUMNS = [("Ego t", "ego_t"), ("Coll. t", "collective_t"), ("Consensus", "consensus")]
+
+
+def variant(max_robots: int = MAX_ROBOTS) -> Variant:
+    return Variant(f"count-n{max_robots}", BankConfig(n_max=max_robots), robots=max_robots)
+
+
+def run(ctx: StudyContext) -> StudyResult:
+    max_r = int(ctx.option("max_robots", MAX_ROBOTS))
+    v = variant(max_r)
+    bank = get_bank(ctx, v)
+    eps = ctx.eval_episodes(SCENARIO, max_r)
+    rows = []
+    for k in tqdm(range(1, max_r + 1), desc="count: robots", disable=not ctx.progress):
+        acc = pooled(predict_episode(bank, first_robots(ep, k)) for ep in eps)
+        rows.append({"robots": k, **{f: acc[f] for _, f in COLUMNS}})
+    rows = clean(rows)
+    md = (f"Scenario {SCENARIO}, first k of {max_r} robots, {len(eps)} episodes, bank "
+          f"`{v.path(ctx).name}` (trained on demand); accuracy %. The paper shows this as a "
+          "figure only (gains flatten at the 4th robot).\n\n"
+          + paired_table("Robots", rows, "robots", COLUMNS))
+    figures = []
+    if ctx.out is not None:
+        from swarm.studies.figures import plot_sweep
+
+        figures.append(plot_sweep(rows, "robots", COLUMNS, ctx.out / "accuracy_vs_robots.png",
+                                  "robots", f"scenario {SCENARIO}, {len(eps)} episodes"))
+    payload = {"rows": rows, "scenario": SCENARIO, "episodes": len(eps), "seed": ctx.seed,
+               "bank": str(v.path(ctx)), "train": ctx.train.as_dict()}
+    return StudyResult("count", payload, md, figures)
