@@ -116,7 +116,11 @@ def run_study(args: argparse.Namespace) -> int:
     results, timings = [], {}
     for name in names:
         t0 = time.perf_counter()
-        res = STUDIES[name](ctx)
+        try:
+            res = STUDIES[name](ctx)
+        except (ValueError, RuntimeError) as exc:  # e.g. too few units, a corrupt cached bank
+            print(f"swarm eval {name}: {exc}", file=sys.stderr)
+            return 1
         timings[name] = time.perf_counter() - t0
         res.command = _command(name, args)
         res.payload["seconds"] = round(timings[name], 1)

@@ -91,8 +91,10 @@ def training_episodes(ctx: StudyContext, v: Variant) -> tuple[list[Episode], lis
 
 
 def get_bank(ctx: StudyContext, v: Variant,
-             trainer: Callable[..., ModelBank] = train_bank) -> ModelBank:
-    """The cached bank of ``v``, trained first if it is not in the cache."""
+             trainer: Callable[..., ModelBank] | None = None) -> ModelBank:
+    """The cached bank of ``v``, trained first (by ``trainer``, default
+    :func:`swarm.train.train_bank`) if it is not in the cache."""
+    trainer = trainer or train_bank
     path = v.path(ctx)
     if path.exists():
         log.info("%s: cached bank %s", v.name, path)

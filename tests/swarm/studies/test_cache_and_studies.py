@@ -1,0 +1,89 @@
+import json
+import pickle
+
+import pytest
+import torch
+
+from swarm.config import BankConfig
+from swarm.studies import cache
+from swarm.studies.cache import CacheError, Variant, get_bank
+from swarm.studies.registry import STUDIES
+from tests.swarm.conftest import TINY
+
+
+class Evil:
+    def __reduce__(self):
+        return (print, ("unpickled!",))
+
+
+def test_cache_round_trips_and_refuses_pickled_objects(ctx, tiny_bank):
+    calls = []
+
+    def trainer(train, val, config, tcfg, meta):
+        calls.append((len(train), len(val), meta["variant"]))
+        return tiny_bank
+
+    ctx.train = type(ctx.train)(episodes=3, budget_s=5.0)
+    v = Variant("tiny", TINY, robots=3)
+    first = get_bank(ctx, v, trainer)
+    again = get_bank(ctx, v, trainer)
+    assert calls == [(2, 1, "tiny")]  # trained once, on 2 train + 1 val episodes
+    for k, t in first.state_dict().items():
+        assert torch.equal(t, again.state_dict()[k])
+    assert v.path(ctx).exists()
+    # Another config or budget is another key.
+    assert Variant("tiny", BankConfig(n_max=3), robots=3).key(ctx) != v.key(ctx)
+    v.path(ctx).write_bytes(pickle.dumps({"format": 1, "x": Evil()}))
+    with pytest.raises(CacheError, match="delete it"):
+        get_bank(ctx, v, trainer)
+    torch.save({"x": Evil()}, v.path(ctx))
+    with pytest.raises(CacheError):
+        get_bank(ctx, v, trainer)
+
+
+EXPECTED_KEYS = {
+    "robots": {"robot", "gnn", "ego_t", "ego_h", "collective_t", "collective_h", "consensus"},
+    "loss": {"model", "drop", "samples", "acc"},
+    "count": {"robots", "ego_t", "collective_t", "consensus"},
+    "window": {"seconds", "ego_t", "collective_t", "collective_h"},
+    "frames": {"frames", "ego_t", "collective_t", "collective_h"},
+    "humans": {"robot", "model", "human", "colour", "acc"},
+}
+
+
+@pytest.mark.parametrize("name", list(STUDIES))
+def test_every_study_writes_its_json_shape(name, ctx, fast_training):
+    ctx.train = type(ctx.train)(episodes=2, budget_s=1.0)
+    ctx.options = {"max_robots": 3, "window": (1.0, 2.0), "frames": (3, 10),
+                   "drop": (0.0, 0.5), "scenarios": (1, 2, 3)}
+    res = STUDIES[name](ctx)
+    payload = json.loads(json.dumps(res.payload))  # JSON-serialisable
+    assert res.markdown.count("|") > 8
+    if name == "correlation":
+        for k in ("visibility", "confidence"):
+            assert set(payload[k]) == {"rho", "p"}
+        return
+    rows = payload["rows"]
+    assert rows and all(set(r) == EXPECTED_KEYS[name] for r in rows)
+    if name == "loss":
+        assert {r["model"] for r in rows} == {"gnn", "ego", "collective-2", "collective-3",
+                                              "consensus"}
+        assert all((r["acc"] is None) == (r["samples"] == 0) for r in rows)
+    if name == "robots":
+        assert rows[-1]["robot"] == "overall"
+        assert len(payload["confusion"]["ego"]) == 4
+    if name == "count":
+        assert [r["robots"] for r in rows] == [1, 2, 3] and rows[0]["collective_t"] is None
+    for f in res.figures:
+        assert f.stat().st_size > 1000
+    if name in ("count", "window", "frames", "humans"):
+        assert fast_training  # the banks came through on-demand training
+
+
+def test_on_demand_banks_are_cached_between_studies(ctx, fast_training):
+    ctx.train = type(ctx.train)(episodes=2, budget_s=1.0)
+    ctx.options = {"window": (2.0,), "frames": (10,)}
+    STUDIES["window"](ctx)
+    STUDIES["frames"](ctx)  # (2 s, 10 frames) is one bank: trained once
+    assert fast_training == ["w2s-f10"]
+    assert cache.Variant  # module still importable after monkeypatching
