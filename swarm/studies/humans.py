@@ -6,8 +6,9 @@ clothing-colour assignment. Two banks trained on demand with the same data and b
 ``single`` on the simulator's 1-worker episodes as they are (always the yellow worker, the
 paper's situation) and ``varied`` on the same episodes with random clothing colours
 (:mod:`swarm.studies.appearance`). ``rows`` are the varied bank's; the single bank's are in
-``single_rows``. The consensus is shared by all robots without loss, so it is one figure per
-worker, repeated per robot as in the paper's table.
+``single_rows``, and the shipped bank's (trained on 1 yellow worker, 40 episodes of each
+scenario, full budget) in ``shipped_rows``. The consensus is shared by all robots without
+loss, so it is one figure per worker, repeated per robot as in the paper's table.
 """
 
 from __future__ import annotations
@@ -55,9 +56,10 @@ def run(ctx: StudyContext) -> StudyResult:
     humans = list(zip(eps[0].humans, colours, strict=True))
     out: dict[str, list[dict[str, Any]]] = {}
     paths = {}
-    for tag, v in variants().items():
-        bank = get_bank(ctx, v)
-        paths[tag] = str(v.path(ctx))
+    banks: list[tuple[str, Variant | None]] = [*variants().items(), ("shipped", None)]
+    for tag, v in banks:
+        bank = ctx.bank() if v is None else get_bank(ctx, v)
+        paths[tag] = "shipped" if v is None else str(v.path(ctx))
         preds = [predict_episode(bank, ep) for ep in tqdm(eps, desc=f"humans: {tag}",
                                                          disable=not ctx.progress)]
         out[tag] = clean(per_human_rows(preds, robots, humans))
@@ -69,16 +71,19 @@ def run(ctx: StudyContext) -> StudyResult:
             for hi, (hid, _) in enumerate(humans):
                 a = next(x["acc"] for x in out["varied"] if x["robot"] == name
                          and x["model"] == model and x["human"] == hid)
-                b = next(x["acc"] for x in out["single"] if x["robot"] == name
-                         and x["model"] == model and x["human"] == hid)
+                b, c = (next(x["acc"] for x in out[t] if x["robot"] == name
+                              and x["model"] == model and x["human"] == hid)
+                        for t in ("single", "shipped"))
                 p = ref[hi] if ref and hi < len(ref) else None
-                cells.append(f"{beside(a, p)} / {pct(b)}")
+                cells.append(f"{beside(a, p)} / {pct(b)} / {pct(c)}")
             table.append(cells)
     head = ["Robot", "Model", *(f"Human {h} ({c})" for h, c in humans)]
     md = (f"Scenario {SCENARIO}, 4 robots, {HUMANS} workers at once, {len(eps)} episodes; "
           "accuracy %: varied-appearance bank (paper's, trained on yellow only) / "
-          "single-appearance bank\n\n" + markdown_table(head, table))
-    payload = {"rows": out["varied"], "single_rows": out["single"], "banks": paths,
+          "single-appearance bank / shipped bank (1 worker, yellow)\n\n"
+          + markdown_table(head, table))
+    payload = {"rows": out["varied"], "single_rows": out["single"],
+               "shipped_rows": out["shipped"], "banks": paths,
                "scenario": SCENARIO, "episodes": len(eps), "seed": ctx.seed,
                "humans": [{"human": h, "colour": c} for h, c in humans],
                "train": ctx.train.as_dict()}

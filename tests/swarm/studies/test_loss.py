@@ -23,7 +23,7 @@ def test_no_loss_uses_every_seeing_robot():
     seen = EP.human_seen()[:, :, 0]  # (R, T)
     assert seen.all(axis=0).any(), "the synthetic episode should have all four see the worker"
     checked = 0
-    for r, lines in logs.items():
+    for lines in logs.values():
         for x in lines:
             k = int(seen[:, x["frame"]].sum())
             assert x["n"] == k  # every vote arrived
