@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 from tqdm import tqdm
 
 from swarm import paper
@@ -120,6 +121,16 @@ def write_logs(logs: dict[str, list[dict[str, Any]]], root: Path) -> list[Path]:
 
 
 def run(ctx: StudyContext) -> StudyResult:
+    # Per-frame work of single robots: one torch thread is faster than two fighting for it.
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _run(ctx)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _run(ctx: StudyContext) -> StudyResult:
     drops: Sequence[float] = ctx.option("drop", DEFAULT_DROPS)
     scenario = int(ctx.option("scenario", DEFAULT_SCENARIO))
     bank = ctx.bank()
