@@ -62,6 +62,8 @@ def register_studies(sub: argparse._SubParsersAction) -> None:
                            help="loss probabilities (default 0 0.3)")
             q.add_argument("--loss-scenario", type=int, default=None, choices=[1, 2],
                            help="static-robot scenario of the loss study (default 1)")
+            q.add_argument("--loss-episodes", type=int, default=10 if name == "all" else None,
+                           help="episodes of the loss study (default: --episodes; 10 in all)")
         if name == "all":
             q.add_argument("--results", type=Path, default=Path("docs/RESULTS.md"))
         q.set_defaults(func=run_study, study_name=name)
@@ -84,7 +86,8 @@ def _context(args: argparse.Namespace) -> Any:
     from swarm.studies.context import StudyContext, TrainBudget
 
     opts: dict[str, Any] = {"drop": getattr(args, "drop", None),
-                            "scenario": getattr(args, "loss_scenario", None)}
+                            "scenario": getattr(args, "loss_scenario", None),
+                            "loss_episodes": getattr(args, "loss_episodes", None)}
     return StudyContext(
         source=make_source(args.workers, not args.no_progress), seed=args.seed,
         episodes=args.episodes, bank_path=args.weights, out=args.out, cache_dir=args.cache,
@@ -98,6 +101,8 @@ def _command(argv_study: str, args: argparse.Namespace) -> str:
              str(args.episodes)]
     if getattr(args, "drop", None):
         parts += ["--drop", *map(str, args.drop)]
+    if argv_study in ("loss", "all") and getattr(args, "loss_episodes", None):
+        parts += ["--loss-episodes", str(args.loss_episodes)]
     return shlex.join(parts)
 
 

@@ -10,7 +10,7 @@ source derives disjoint simulator seeds from (seed, scenario, purpose).
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -21,6 +21,9 @@ log = logging.getLogger(__name__)
 
 
 class EpisodeSource(Protocol):
+    """Episodes of one setting. Prefix-stable: the first n of a request for m >= n episodes
+    are the n of a request for n (sim_bridge's per-episode seeds are spawned that way)."""
+
     def __call__(self, *, scenario: int, robots: int, humans: int, episodes: int, seed: int,
                  purpose: str, desc: str) -> list[Episode]: ...
 
@@ -88,6 +91,9 @@ class StudyContext:
     def fetch(self, req: EpisodeRequest) -> list[Episode]:
         """Episodes for ``req``, generated once per run and shared between studies."""
         if req not in self._episodes:
+            for have, eps in self._episodes.items():
+                if have.episodes >= req.episodes and replace(have, episodes=req.episodes) == req:
+                    return eps[:req.episodes]
             desc = f"{req.purpose} s{req.scenario} {req.robots}r {req.humans}h"
             self._episodes[req] = self.source(
                 scenario=req.scenario, robots=req.robots, humans=req.humans,

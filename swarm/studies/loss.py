@@ -134,7 +134,8 @@ def _run(ctx: StudyContext) -> StudyResult:
     drops: Sequence[float] = ctx.option("drop", DEFAULT_DROPS)
     scenario = int(ctx.option("scenario", DEFAULT_SCENARIO))
     bank = ctx.bank()
-    eps = ctx.eval_episodes(scenario, 4)
+    # Per-frame peers cost ~10x the batched evaluator: fewer episodes by default (--loss-episodes).
+    eps = ctx.eval_episodes(scenario, 4, episodes=ctx.option("loss_episodes", None))
     rows: list[dict[str, Any]] = []
     figures: list[Path] = []
     for drop in drops:

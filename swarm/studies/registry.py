@@ -11,10 +11,11 @@ Study = Callable[[StudyContext], StudyResult]
 
 STUDIES: dict[str, Study] = {
     "robots": robots.run,
+    # Before loss: its larger episode sets then also serve the loss study's smaller one.
+    "correlation": correlation.run,
     "loss": loss.run,
     "count": count.run,
     "window": sweep.run_window,
     "frames": sweep.run_frames,
     "humans": humans.run,
-    "correlation": correlation.run,
 }

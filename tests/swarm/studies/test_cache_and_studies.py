@@ -87,3 +87,17 @@ def test_on_demand_banks_are_cached_between_studies(ctx, fast_training):
     STUDIES["frames"](ctx)  # (2 s, 10 frames) is one bank: trained once
     assert fast_training == ["w2s-f10"]
     assert cache.Variant  # module still importable after monkeypatching
+
+
+def test_episode_sets_are_generated_once_per_run(tmp_path):
+    from swarm.studies.context import StudyContext
+    from tests.swarm.studies.conftest import synthetic_source
+
+    calls: list[dict] = []
+    c = StudyContext(source=synthetic_source(calls), seed=1, episodes=2, progress=False)
+    two = c.eval_episodes(3, robots=2)
+    one = c.eval_episodes(3, robots=2, episodes=1)  # a prefix of the larger set
+    c.eval_episodes(3, robots=2)
+    assert len(calls) == 1 and one[0] is two[0]
+    c.eval_episodes(3, robots=3)
+    assert len(calls) == 2
