@@ -36,6 +36,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--fleet", default="default")
     p.add_argument("--weights", default=None, help="model bank (default: packaged)")
     p.add_argument("--quiet", action="store_true", help="do not print mode changes")
+    p.add_argument("--log-dir", type=Path, default=None, metavar="DIR",
+                   help="write each peer's JSON event lines to DIR/<robot>.jsonl "
+                        "(for swarm plot timeline)")
     p.add_argument("--peer-arg", action="append", default=[], metavar="ARG",
                    help="extra argument for every peer, e.g. --peer-arg=--deadline-ms=60")
     p.set_defaults(func=run)
@@ -127,6 +130,12 @@ def run(args: argparse.Namespace) -> int:
             continue
         truth[m.frame] = {h.human: h.label for h in m.humans}
     events = {r: list(c.events) for r, c in swarm.peers.items()}
+    if args.log_dir:
+        args.log_dir.mkdir(parents=True, exist_ok=True)
+        for r, evs in events.items():
+            (args.log_dir / f"{r}.jsonl").write_text(
+                "".join(json.dumps(e, separators=(",", ":")) + "\n" for e in evs))
+        print(f"peer logs in {args.log_dir}")
     summary = summarize(spec.robot_ids, events, truth, drop=spec.drop, seconds=spec.seconds,
                         extra={"scenario": spec.scenario, "humans": spec.humans,
                                "seed": spec.seed, "exit_codes": codes,

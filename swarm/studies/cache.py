@@ -3,7 +3,7 @@
 A variant is a :class:`~swarm.config.BankConfig`, the training episodes (scenarios, robots,
 appearance) and the :class:`~swarm.studies.context.TrainBudget`. Its key is a SHA-256 of all of
 that as canonical JSON, so changing any of it trains a new bank; the file is
-``<cache>/banks/<name>-<key>.pt``, written with ``ModelBank.save`` (plain containers only) and
+``<cache>/banks/<key>.pt``, written with ``ModelBank.save`` (plain containers only) and
 read with ``ModelBank.load`` (``torch.load(weights_only=True)``: a file holding a pickled
 object is refused, never executed). Training goes through the public API,
 :func:`swarm.train.train_bank`, on episodes from the context's source (purpose "train").
@@ -56,7 +56,9 @@ class Variant:
         return hashlib.sha256(raw.encode()).hexdigest()[:16]
 
     def path(self, ctx: StudyContext) -> Path:
-        return ctx.cache_dir / "banks" / f"{self.name}-{self.key(ctx)}.pt"
+        # Keyed by content only: two studies asking for the same bank share one file (the
+        # window study's 2 s bank is the humans study's single-appearance bank).
+        return ctx.cache_dir / "banks" / f"{self.key(ctx)}.pt"
 
 
 def load_cached(path: Path) -> ModelBank:

@@ -38,8 +38,8 @@ def run(ctx: StudyContext) -> StudyResult:
         rows.append({"robots": k, **{f: acc[f] for _, f in COLUMNS}})
     rows = clean(rows)
     md = (f"Scenario {SCENARIO}, first k of {max_r} robots, {len(eps)} episodes, bank "
-          f"`{v.path(ctx).name}` (trained on demand); accuracy %. The paper shows this as a "
-          "figure only (gains flatten at the 4th robot).\n\n"
+          f"`{v.name}` (trained on demand, cache key {v.key(ctx)}); accuracy %. The paper "
+          "shows this as a figure only (gains flatten at the 4th robot).\n\n"
           + paired_table("Robots", rows, "robots", COLUMNS))
     figures = []
     if ctx.out is not None:

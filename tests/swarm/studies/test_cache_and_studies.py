@@ -86,6 +86,8 @@ def test_on_demand_banks_are_cached_between_studies(ctx, fast_training):
     STUDIES["window"](ctx)
     STUDIES["frames"](ctx)  # (2 s, 10 frames) is one bank: trained once
     assert fast_training == ["w2s-f10"]
+    STUDIES["humans"](ctx)  # its single-appearance bank is that same bank
+    assert fast_training == ["w2s-f10", "humans-varied"]
     assert cache.Variant  # module still importable after monkeypatching
 
 
