@@ -59,6 +59,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--threads", type=int, default=1, help="torch threads")
     q.set_defaults(func=run_noise)
 
+    from swarm_cli.cmd_studies import register_studies
+
+    register_studies(sub)
+
 
 def _pct(x: float) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.1f}"
