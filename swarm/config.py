@@ -14,7 +14,7 @@ from swarm.window import WindowConfig
 @dataclass(frozen=True)
 class BankConfig:
     # Node features: a name registered in swarm.features; feat_dim must match its output.
-    extractor: str = "simple"
+    extractor: str = "relational"
     feat_dim: int = 63
     edge_decay_m: float = EDGE_DECAY_M
     gcn_hidden_dim: int = 128

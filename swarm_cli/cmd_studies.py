@@ -25,6 +25,7 @@ log = logging.getLogger("swarm.eval")
 
 STUDY_HELP = {
     "robots": "per-robot breakdown of scenario 3 (Table 2) and the close-station confusion",
+    "errors": "accuracy by seconds since the destination changed, walking vs dwelling",
     "loss": "static 4 robots under Bernoulli packet loss, in-process peers",
     "count": "accuracy against robot count 1..6",
     "window": "observation windows of 1, 2 and 3 s",
@@ -66,6 +67,10 @@ def register_studies(sub: argparse._SubParsersAction) -> None:
                            help="episodes of the loss study (default: --episodes; 10 in all)")
         if name == "all":
             q.add_argument("--results", type=Path, default=Path("docs/RESULTS.md"))
+            q.add_argument("--noise-episodes", type=int, default=6,
+                           help="episodes per level of the camera-noise study")
+            q.add_argument("--skip-noise", action="store_true",
+                           help="leave out the camera-noise study (it renders images)")
         q.set_defaults(func=run_study, study_name=name)
 
 
@@ -106,6 +111,25 @@ def _command(argv_study: str, args: argparse.Namespace) -> str:
     return shlex.join(parts)
 
 
+def _noise_study(args: argparse.Namespace) -> Any:
+    """The camera-noise study (issue 6) as one more study of ``all``. It renders camera
+    images, so it lives with the simulator (sim_bridge.noise_eval), which swarm.studies must
+    not import: it joins here, at the command line."""
+    from sim_bridge.noise_eval import NoiseEvalConfig, noise_table_markdown, run_noise_eval
+    from swarm.bundle import ModelBank
+    from swarm.studies.context import StudyResult
+
+    cfg = NoiseEvalConfig(seed=args.seed, episodes=args.noise_episodes, workers=args.workers)
+    payload = run_noise_eval(ModelBank.load(args.weights), cfg,
+                             progress=not args.no_progress)
+    md = (f"{cfg.ego_robot}'s camera damaged, its peers clean; scenario {cfg.scenario}, "
+          f"{cfg.robots} robots, {cfg.episodes} x {cfg.seconds:g} s episodes per level, "
+          f"pixel detector. Ours (paper).\n\n" + noise_table_markdown(payload["rows"]))
+    cmd = shlex.join(["swarm", "eval", "noise", "--seed", str(args.seed), "--episodes",
+                      str(args.noise_episodes)])
+    return StudyResult("noise", payload, md, command=cmd)
+
+
 def run_study(args: argparse.Namespace) -> int:
     import torch
 
@@ -138,6 +162,13 @@ def run_study(args: argparse.Namespace) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(payload, indent=2))
         log.info("wrote %s", args.json)
+    if args.study_name == "all" and not args.skip_noise:
+        t0 = time.perf_counter()
+        res = _noise_study(args)
+        timings["noise"] = time.perf_counter() - t0
+        res.payload["seconds"] = round(timings["noise"], 1)
+        results.append(res)
+        print(f"\n## noise ({timings['noise']:.0f} s)\n\n{res.markdown}\n", flush=True)
     if args.study_name == "all":
         from swarm.studies.report import write_results
 

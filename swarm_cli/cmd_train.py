@@ -65,6 +65,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--budget-s", type=float, default=None,
                    help="wall-clock cap of all training stages together (default 540)")
     p.add_argument("--workers", type=int, default=None, help="simulator worker processes")
+    p.add_argument("--same-appearance", action="store_true",
+                   help="keep the simulator's clothing colours (default: every training worker "
+                        "gets a random colour, so that no model ties colour to behaviour)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -112,6 +115,13 @@ def run(args: argparse.Namespace) -> int:
             desc = (f"sim_bridge scenarios {args.scenarios}, {args.episodes} episodes each, "
                     f"{args.robots} robots, {args.humans} humans, seed {args.seed}")
         data = load_roots(roots)
+    if not args.same_appearance:
+        from swarm.data.appearance import recolour
+
+        rng = np.random.default_rng(np.random.SeedSequence([args.seed, 0xC01]))
+        for split in ("train", "val"):
+            data[split] = [recolour(ep, rng) for ep in data[split]]
+        desc += ", clothing colours varied"
     t_data = time.perf_counter() - t0
     log.info("data: %s (%d train, %d val, %d test episodes, %.0f s)", desc,
              len(data["train"]), len(data["val"]), len(data["test"]), t_data)

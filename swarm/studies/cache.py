@@ -80,7 +80,7 @@ def training_episodes(ctx: StudyContext, v: Variant) -> tuple[list[Episode], lis
         eps = ctx.fetch(EpisodeRequest(s, v.robots, v.humans, ctx.train.episodes,
                                        ctx.train.seed, "train"))
         if v.augment == "recolour":
-            from swarm.studies.appearance import recolour
+            from swarm.data.appearance import recolour
 
             rng = np.random.default_rng(np.random.SeedSequence([ctx.train.seed, s, 0xC01]))
             eps = [recolour(ep, rng) for ep in eps]

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from swarm.studies import correlation, count, humans, loss, robots, sweep
+from swarm.studies import correlation, count, errors, humans, loss, robots, sweep
 from swarm.studies.context import StudyContext, StudyResult
 
 Study = Callable[[StudyContext], StudyResult]
 
 STUDIES: dict[str, Study] = {
     "robots": robots.run,
+    "errors": errors.run,
     # Before loss: its larger episode sets then also serve the loss study's smaller one.
     "correlation": correlation.run,
     "loss": loss.run,

@@ -11,12 +11,14 @@ from swarm.studies.context import StudyResult
 
 TITLES = {
     "robots": "Per-robot breakdown (Table 2) and the close stations (Figure 4)",
+    "errors": "Where the errors are: seconds since the destination changed",
     "loss": "Packet loss",
     "count": "Robot count",
     "window": "Observation window",
     "frames": "Frames per window",
     "humans": "Several humans",
     "correlation": "Correlation of visibility and confidence with accuracy",
+    "noise": "Camera sensor noise (sim-to-real)",
 }
 
 

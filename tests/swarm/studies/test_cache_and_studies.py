@@ -43,6 +43,7 @@ def test_cache_round_trips_and_refuses_pickled_objects(ctx, tiny_bank):
 
 EXPECTED_KEYS = {
     "robots": {"robot", "gnn", "ego_t", "ego_h", "collective_t", "collective_h", "consensus"},
+    "errors": {"since_s", "samples", "gnn", "ego_t", "collective_t", "cvm"},
     "loss": {"model", "drop", "samples", "acc"},
     "count": {"robots", "ego_t", "collective_t", "consensus"},
     "window": {"seconds", "ego_t", "collective_t", "collective_h"},
@@ -69,6 +70,9 @@ def test_every_study_writes_its_json_shape(name, ctx, fast_training):
         assert {r["model"] for r in rows} == {"gnn", "ego", "collective-2", "collective-3",
                                               "consensus"}
         assert all((r["acc"] is None) == (r["samples"] == 0) for r in rows)
+    if name == "errors":
+        assert sum(r["samples"] for r in rows) == sum(v["samples"]
+                                                      for v in payload["split"].values())
     if name == "robots":
         assert rows[-1]["robot"] == "overall"
         assert len(payload["confusion"]["ego"]) == 4
@@ -103,3 +107,15 @@ def test_episode_sets_are_generated_once_per_run(tmp_path):
     assert len(calls) == 1 and one[0] is two[0]
     c.eval_episodes(3, robots=3)
     assert len(calls) == 2
+
+
+def test_seconds_since_change_buckets():
+    import numpy as np
+
+    from swarm.studies.errors import MAX_BUCKET_S, seconds_since_change
+
+    label = np.array([0] * 25 + [1] * 5 + [2] * 200)
+    since = seconds_since_change(label, fps=10.0)
+    assert list(since[:25]) == [0] * 10 + [1] * 10 + [2] * 5
+    assert list(since[25:30]) == [0] * 5  # a new destination restarts the clock
+    assert since[30 + 10] == 1 and since[-1] == MAX_BUCKET_S
