@@ -44,9 +44,12 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class TrainConfig:
     seed: int = 0
-    gcn_epochs: int = 25
-    gru_epochs: int = 30
-    cnn_epochs: int = 20
+    # Epoch caps (each stage also stops after patience_epochs without progress). Measured
+    # here: validation accuracy peaks within 10-20 GCN epochs, 1-7 GRU epochs and 3-6 1D-CNN
+    # epochs; the caps keep the whole run near 15 minutes on 2 cores.
+    gcn_epochs: int = 20
+    gru_epochs: int = 12
+    cnn_epochs: int = 8
     gcn_batch_graphs: int = 512
     gru_batch_windows: int = 512
     lr: float = 3e-3
@@ -67,7 +70,9 @@ class TrainConfig:
     max_steps_per_epoch: int | None = 200
     # Wall-clock budget of all stages together, seconds (None: no cap), shared out by
     # STAGE_SHARES; the GRUs get most of it because they gain the most from more epochs.
-    budget_s: float | None = 540.0
+    # Off by default: a wall-clock cap makes the result depend on the machine's load, and the
+    # same seed must give the same bank.
+    budget_s: float | None = None
     progress: bool = True
 
     def __post_init__(self) -> None:

@@ -63,11 +63,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--extractor", default=None,
                    help="node feature extractor registered in swarm.features")
     p.add_argument("--budget-s", type=float, default=None,
-                   help="wall-clock cap of all training stages together (default 540)")
+                   help="wall-clock cap of all training stages together (default: none; "
+                        "a cap makes the result depend on the machine's load)")
     p.add_argument("--workers", type=int, default=None, help="simulator worker processes")
-    p.add_argument("--same-appearance", action="store_true",
-                   help="keep the simulator's clothing colours (default: every training worker "
-                        "gets a random colour, so that no model ties colour to behaviour)")
+    p.add_argument("--vary-appearance", action="store_true",
+                   help="give every training worker a random clothing colour (default: the "
+                        "simulator's palette; measured: varying costs about 1 point and "
+                        "the palette-trained bank loses nothing on unseen colours, "
+                        "docs/models.md)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -115,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
             desc = (f"sim_bridge scenarios {args.scenarios}, {args.episodes} episodes each, "
                     f"{args.robots} robots, {args.humans} humans, seed {args.seed}")
         data = load_roots(roots)
-    if not args.same_appearance:
+    if args.vary_appearance:
         from swarm.data.appearance import recolour
 
         rng = np.random.default_rng(np.random.SeedSequence([args.seed, 0xC01]))

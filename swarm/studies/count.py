@@ -3,15 +3,20 @@
 One bank with collective models up to n = 6, trained on demand on 6-robot episodes (cached).
 Each count k uses the first k robots of the same fresh 6-robot episodes, so every count sees
 the same worker trajectories. With one robot there is no collective mode (collective_t "-"),
-and the consensus is that robot's ego vote.
+and the consensus is that robot's ego vote. Besides the accuracy on the frames that have a
+decision, the table gives the share of frames that have one (some robot sees the worker) and
+the accuracy over all frames, which is where more robots pay off most.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
+import numpy as np
 from tqdm import tqdm
 
 from swarm.config import BankConfig
-from swarm.evaluate import predict_episode
+from swarm.evaluate import EpisodePredictions, predict_episode
 from swarm.studies.cache import Variant, get_bank
 from swarm.studies.context import StudyContext, StudyResult
 from swarm.studies.episodes import first_robots
@@ -20,7 +25,20 @@ from swarm.studies.tables import clean, paired_table
 
 SCENARIO = 3
 MAX_ROBOTS = 6
-COLUMNS = [("Ego t", "ego_t"), ("Coll. t", "collective_t"), ("Consensus", "consensus")]
+COLUMNS = [("Ego t", "ego_t"), ("Coll. t", "collective_t"), ("Consensus", "consensus"),
+           ("Covered", "coverage"), ("Consensus, all frames", "consensus_all")]
+
+
+def coverage(preds: Sequence[EpisodePredictions]) -> dict[str, float]:
+    """``coverage``: share of (frame, worker) pairs that at least one robot sees, so that the
+    swarm has a decision; ``consensus_all``: correct decisions over all pairs (a pair nobody
+    sees has no decision and counts as wrong). ``consensus`` itself is over covered pairs
+    only, so it cannot show what more robots add by seeing more of the hall."""
+    n = sum(p.label.size for p in preds)
+    covered = sum(int(np.sum(p.consensus >= 0)) for p in preds)
+    right = sum(int(np.sum(p.consensus == p.label)) for p in preds)
+    return {"coverage": covered / n if n else float("nan"),
+            "consensus_all": right / n if n else float("nan")}
 
 
 def variant(max_robots: int = MAX_ROBOTS) -> Variant:
@@ -34,7 +52,8 @@ def run(ctx: StudyContext) -> StudyResult:
     eps = ctx.eval_episodes(SCENARIO, max_r)
     rows = []
     for k in tqdm(range(1, max_r + 1), desc="count: robots", disable=not ctx.progress):
-        acc = pooled(predict_episode(bank, first_robots(ep, k)) for ep in eps)
+        preds = [predict_episode(bank, first_robots(ep, k)) for ep in eps]
+        acc = {**pooled(preds), **coverage(preds)}
         rows.append({"robots": k, **{f: acc[f] for _, f in COLUMNS}})
     rows = clean(rows)
     md = (f"Scenario {SCENARIO}, first k of {max_r} robots, {len(eps)} episodes, bank "
