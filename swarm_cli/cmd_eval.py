@@ -59,6 +59,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--threads", type=int, default=1, help="torch threads")
     q.set_defaults(func=run_noise)
 
+    q = sub.add_parser("detection", help="pixel detector against the geometric one, per noise "
+                                         "level (every camera damaged)")
+    q.add_argument("--seed", type=int, default=0, help="seed of the episodes")
+    q.add_argument("--episodes", type=int, default=3, help="episodes (seeds seed..seed+E-1)")
+    q.add_argument("--seconds", type=float, default=30.0, help="length of one episode")
+    q.add_argument("--scenario", type=int, default=2, choices=[1, 2, 3])
+    q.add_argument("--robots", type=int, default=3)
+    q.add_argument("--json", type=Path, default=None, metavar="PATH")
+    q.set_defaults(func=run_detection)
     from swarm_cli.cmd_studies import register_studies
 
     register_studies(sub)
@@ -186,4 +195,39 @@ def run_noise(args: argparse.Namespace) -> int:
           f"({payload['elapsed_s']:.0f} s); ours (paper)")
     print(noise_table_markdown(payload["rows"]))
     _write(args, payload)
+    return 0
+
+
+def run_detection(args: argparse.Namespace) -> int:
+    """Detection half of the noise table, pooled over episodes: failed detections, human
+    detection rate and the pixel detector's recall against the geometric detector."""
+    from sim_bridge.noise_study import NOISE_LEVELS, measure_detection
+
+    rows = []
+    for lv in NOISE_LEVELS:
+        per = [measure_detection(lv, scenario=args.scenario, robots=args.robots,
+                                 seed=args.seed + i, seconds=args.seconds)
+               for i in range(args.episodes)]
+        n = sum(r["robot_frames"] for r in per)
+        geo = sum(r["geometric_human_detection_rate"] * r["robot_frames"] for r in per)
+        pix = sum(r["human_detection_rate"] * r["robot_frames"] for r in per)
+        both = sum(r["recall_vs_geometric"] * r["geometric_human_detection_rate"]
+                   * r["robot_frames"] for r in per)
+        rows.append({"blur": lv.blur_kernel_px, "noise": lv.noise_std_8bit, "robot_frames": n,
+                     "human_detection_rate": round(pix / n, 4),
+                     "failed_detections": round(1 - pix / n, 4),
+                     "geometric_human_detection_rate": round(geo / n, 4),
+                     "recall_vs_geometric": round(both / geo, 4) if geo else None})
+    print(f"Pixel detector, scenario {args.scenario}, {args.robots} robots, every camera "
+          f"damaged, {args.episodes} x {args.seconds:g} s, seeds {args.seed}..")
+    print("| blur | noise | robot-frames | failed detections | human detection | "
+          "geometric detection | recall vs geometric |")
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['blur']} | {r['noise']:g} | {r['robot_frames']} | "
+              f"{_pct(r['failed_detections'])} | {_pct(r['human_detection_rate'])} | "
+              f"{_pct(r['geometric_human_detection_rate'])} | "
+              f"{_pct(r['recall_vs_geometric'])} |")
+    _write(args, {"rows": rows, "seed": args.seed, "episodes": args.episodes,
+                  "scenario": args.scenario, "robots": args.robots})
     return 0

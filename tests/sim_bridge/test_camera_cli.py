@@ -119,3 +119,16 @@ def test_sim_saves_every_nth_frame_of_every_robot_up_to_the_cap(tmp_path):
     # Frames 0 and 10 of both robots; frame 20 would pass the cap of 4.
     assert saved == ["r1/frame_000000.png", "r1/frame_000010.png", "r2/frame_000000.png",
                      "r2/frame_000010.png"]
+
+
+def test_eval_detection_reports_recall_and_failures_rise_with_damage(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "det.json"
+    assert main(["eval", "detection", "--episodes", "1", "--seconds", "3", "--robots", "2",
+                 "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert len(rows) == 4 and "recall vs geometric" in capsys.readouterr().out
+    fails = [r["failed_detections"] for r in rows]
+    assert fails[-1] > fails[0]
+    assert all(set(r) >= {"recall_vs_geometric", "human_detection_rate"} for r in rows)
