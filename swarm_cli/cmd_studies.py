@@ -157,11 +157,6 @@ def run_study(args: argparse.Namespace) -> int:
         print(f"\n## {name} ({timings[name]:.0f} s)\n\n{res.markdown}\n", flush=True)
         for f in res.figures:
             print(f"figure: {f}")
-    payload = results[0].payload if len(results) == 1 else {r.name: r.payload for r in results}
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(payload, indent=2))
-        log.info("wrote %s", args.json)
     if args.study_name == "all" and not args.skip_noise:
         t0 = time.perf_counter()
         res = _noise_study(args)
@@ -169,6 +164,11 @@ def run_study(args: argparse.Namespace) -> int:
         res.payload["seconds"] = round(timings["noise"], 1)
         results.append(res)
         print(f"\n## noise ({timings['noise']:.0f} s)\n\n{res.markdown}\n", flush=True)
+    payload = results[0].payload if len(results) == 1 else {r.name: r.payload for r in results}
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(payload, indent=2))
+        log.info("wrote %s", args.json)
     if args.study_name == "all":
         from swarm.studies.report import write_results
 
