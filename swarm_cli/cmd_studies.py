@@ -52,8 +52,11 @@ def register_studies(sub: argparse._SubParsersAction) -> None:
         q.add_argument("--train-episodes", type=int, default=20,
                        help="on-demand training episodes per scenario")
         q.add_argument("--train-scenarios", type=int, nargs="+", default=[3], choices=[1, 2, 3])
-        q.add_argument("--train-budget-s", type=float, default=120.0,
-                       help="training time cap per on-demand bank")
+        q.add_argument("--train-budget-s", type=float, default=None,
+                       help="wall-clock cap per on-demand bank (default: none, epoch caps; "
+                            "a time cap favours cheap variants and depends on the load)")
+        q.add_argument("--train-epochs", type=int, nargs=3, default=[10, 5, 4],
+                       metavar=("GCN", "GRU", "CNN"), help="epoch caps per on-demand bank")
         q.add_argument("--train-seed", type=int, default=0)
         q.add_argument("--workers", type=int, default=None, help="simulator worker processes")
         q.add_argument("--threads", type=int, default=2, help="torch threads")
@@ -97,7 +100,9 @@ def _context(args: argparse.Namespace) -> Any:
         source=make_source(args.workers, not args.no_progress), seed=args.seed,
         episodes=args.episodes, bank_path=args.weights, out=args.out, cache_dir=args.cache,
         train=TrainBudget(episodes=args.train_episodes, scenarios=tuple(args.train_scenarios),
-                          budget_s=args.train_budget_s, seed=args.train_seed),
+                          budget_s=args.train_budget_s, seed=args.train_seed,
+                          gcn_epochs=args.train_epochs[0], gru_epochs=args.train_epochs[1],
+                          cnn_epochs=args.train_epochs[2]),
         progress=not args.no_progress, options=opts)
 
 

@@ -103,9 +103,11 @@ def get_bank(ctx: StudyContext, v: Variant,
         return load_cached(path)
     t0 = time.perf_counter()
     train, val = training_episodes(ctx, v)
-    log.info("%s: training on %d episodes (%d val), budget %.0f s -> %s", v.name, len(train),
-             len(val), ctx.train.budget_s, path)
-    tcfg = TrainConfig(seed=ctx.train.seed, budget_s=ctx.train.budget_s, progress=ctx.progress)
+    log.info("%s: training on %d episodes (%d val), %s -> %s", v.name, len(train), len(val),
+             ctx.train.as_dict(), path)
+    b = ctx.train
+    tcfg = TrainConfig(seed=b.seed, budget_s=b.budget_s, gcn_epochs=b.gcn_epochs,
+                       gru_epochs=b.gru_epochs, cnn_epochs=b.cnn_epochs, progress=ctx.progress)
     meta = {"variant": v.name, "key": v.key(ctx), "train": ctx.train.as_dict(),
             "robots": v.robots, "humans": v.humans, "augment": v.augment}
     bank = trainer(train, val, v.config, tcfg, meta)

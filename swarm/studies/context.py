@@ -50,18 +50,27 @@ class TrainBudget:
 
     episodes: int = 20          # training episodes per scenario (the last 20 % validate)
     scenarios: tuple[int, ...] = (3,)
-    budget_s: float = 120.0     # wall-clock cap of all training stages of one bank
+    # Wall-clock cap of all training stages of one bank (None: none). Off by default: a time
+    # cap gives a costlier variant (10 frames per window) fewer epochs than a cheap one (3),
+    # and a result that depends on the machine's load; the epoch caps below bound the cost.
+    budget_s: float | None = None
     seed: int = 0               # training seed (never the study's evaluation seed's episodes)
+    gcn_epochs: int = 10
+    gru_epochs: int = 5
+    cnn_epochs: int = 4
 
     def __post_init__(self) -> None:
         if self.episodes < 2:
             raise ValueError("on-demand training needs at least 2 episodes per scenario")
-        if self.budget_s <= 0:
+        if self.budget_s is not None and self.budget_s <= 0:
             raise ValueError("budget_s must be positive")
+        if min(self.gcn_epochs, self.gru_epochs, self.cnn_epochs) < 1:
+            raise ValueError("epoch caps must be >= 1")
 
     def as_dict(self) -> dict[str, Any]:
         return {"episodes": self.episodes, "scenarios": list(self.scenarios),
-                "budget_s": self.budget_s, "seed": self.seed}
+                "budget_s": self.budget_s, "seed": self.seed, "gcn_epochs": self.gcn_epochs,
+                "gru_epochs": self.gru_epochs, "cnn_epochs": self.cnn_epochs}
 
 
 @dataclass

@@ -44,8 +44,8 @@ def run_sweep(ctx: StudyContext, which: str) -> StudyResult:
     rows = clean(rows)
     md = (f"Scenario {SCENARIO}, 4 robots, {len(eps)} episodes, banks trained on demand "
           f"({ctx.train.episodes} episodes of scenario(s) {list(ctx.train.scenarios)}, "
-          f"{ctx.train.budget_s:g} s budget each); accuracy %. The paper shows this as a figure "
-          "only.\n\n" + paired_table(sw["field"].capitalize(), rows, sw["field"], COLUMNS))
+          f"{_budget(ctx)} each); accuracy %. The paper shows this as a figure only.\n\n"
+          + paired_table(sw["field"].capitalize(), rows, sw["field"], COLUMNS))
     figures = []
     if ctx.out is not None:
         from swarm.studies.figures import plot_sweep
@@ -63,3 +63,9 @@ def run_window(ctx: StudyContext) -> StudyResult:
 
 def run_frames(ctx: StudyContext) -> StudyResult:
     return run_sweep(ctx, "frames")
+
+
+def _budget(ctx: StudyContext) -> str:
+    b = ctx.train
+    caps = f"at most {b.gcn_epochs}/{b.gru_epochs}/{b.cnn_epochs} GCN/GRU/1D-CNN epochs"
+    return caps if b.budget_s is None else f"{caps}, {b.budget_s:g} s"
