@@ -257,3 +257,11 @@ def noise_table_markdown(rows: Sequence[dict[str, Any]], paper: bool = True) -> 
             cells.append(cell)
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def noise_report_markdown(cfg: NoiseEvalConfig, payload: dict[str, Any]) -> str:
+    """The set-up in one line, then :func:`noise_table_markdown` (ours beside the paper's)."""
+    return (f"{cfg.ego_robot}'s camera damaged, its peers clean; scenario {cfg.scenario}, "
+            f"{cfg.robots} robots, {cfg.episodes} x {cfg.seconds:g} s episodes per level, "
+            f"seed {cfg.seed}, pixel detector ({payload['elapsed_s']:.0f} s). Ours (paper).\n\n"
+            + noise_table_markdown(payload["rows"]))

@@ -21,6 +21,7 @@ Definitions (per robot-frame, one worker):
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -87,3 +88,24 @@ def detection_study(levels: tuple[NoiseLevel, ...] = NOISE_LEVELS, **kwargs: Any
                     ) -> list[dict[str, Any]]:
     """``measure_detection`` at every level (same seed, same worker paths)."""
     return [measure_detection(lv, **kwargs) for lv in levels]
+
+
+def pooled_detection_study(seeds: Sequence[int], levels: tuple[NoiseLevel, ...] = NOISE_LEVELS,
+                           **kwargs: Any) -> list[dict[str, Any]]:
+    """Per level, the detection figures pooled over one episode per seed (robot-frame
+    weighted): failed detections, human detection rate, the geometric detector's rate and
+    the pixel detector's recall against it."""
+    rows = []
+    for lv in levels:
+        per = [measure_detection(lv, seed=s, **kwargs) for s in seeds]
+        n = sum(r["robot_frames"] for r in per)
+        geo = sum(r["geometric_human_detection_rate"] * r["robot_frames"] for r in per)
+        pix = sum(r["human_detection_rate"] * r["robot_frames"] for r in per)
+        both = sum(r["recall_vs_geometric"] * r["geometric_human_detection_rate"]
+                   * r["robot_frames"] for r in per)
+        rows.append({"blur": lv.blur_kernel_px, "noise": lv.noise_std_8bit, "robot_frames": n,
+                     "human_detection_rate": round(pix / n, 4),
+                     "failed_detections": round(1 - pix / n, 4),
+                     "geometric_human_detection_rate": round(geo / n, 4),
+                     "recall_vs_geometric": round(both / geo, 4) if geo else None})
+    return rows

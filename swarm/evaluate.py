@@ -124,13 +124,11 @@ def predict_episode(bank: ModelBank, ep: Episode | EpisodeTensors) -> EpisodePre
     cvm_model = ConstantVelocityModel(bank.cvm)
     meas = et.head_xy.transpose(0, 2, 1, 3).reshape(R * H, T, 2)
 
-    def run_cvm(horizon_s: float | None) -> np.ndarray:
-        pred = cvm_model.predict(meas, et.stations, horizon_s)
-        return np.where(et.seen, pred.reshape(R, H, T).transpose(0, 2, 1), -1)
-
-    cvm = run_cvm(None)
     tuned = bank.cvm.tuned_horizon_s
-    cvm_tuned = cvm if tuned is None else run_cvm(tuned)
+    horizons = [bank.cvm.horizon_s] + ([] if tuned is None else [tuned])
+    cvms = [np.where(et.seen, pred.reshape(R, H, T).transpose(0, 2, 1), -1)
+            for pred in cvm_model.predict_horizons(meas, et.stations, horizons)]
+    cvm, cvm_tuned = cvms[0], cvms[-1]
     return EpisodePredictions(et.label, et.seen, gnn, ego, coll, nrob, vote, conf, vis, cons,
                               cvm, cnn, et.scenario, cvm_tuned, ego_conf)
 

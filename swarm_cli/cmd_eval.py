@@ -173,7 +173,7 @@ def run_baselines(args: argparse.Namespace) -> int:
 def run_noise(args: argparse.Namespace) -> int:
     import torch
 
-    from sim_bridge.noise_eval import NoiseEvalConfig, noise_table_markdown, run_noise_eval
+    from sim_bridge.noise_eval import NoiseEvalConfig, noise_report_markdown, run_noise_eval
     from sim_bridge.noise_study import NOISE_LEVELS
     from swarm.bundle import ModelBank
 
@@ -190,10 +190,7 @@ def run_noise(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     bank = ModelBank.load(args.weights)
     payload = run_noise_eval(bank, cfg, progress=True)
-    print(f"Camera noise, {cfg.ego_robot} damaged, peers clean; scenario {cfg.scenario}, "
-          f"{cfg.robots} robots, {cfg.episodes} x {cfg.seconds:g} s episodes, seed {cfg.seed} "
-          f"({payload['elapsed_s']:.0f} s); ours (paper)")
-    print(noise_table_markdown(payload["rows"]))
+    print(noise_report_markdown(cfg, payload))
     _write(args, payload)
     return 0
 
@@ -201,23 +198,11 @@ def run_noise(args: argparse.Namespace) -> int:
 def run_detection(args: argparse.Namespace) -> int:
     """Detection half of the noise table, pooled over episodes: failed detections, human
     detection rate and the pixel detector's recall against the geometric detector."""
-    from sim_bridge.noise_study import NOISE_LEVELS, measure_detection
+    from sim_bridge.noise_study import pooled_detection_study
 
-    rows = []
-    for lv in NOISE_LEVELS:
-        per = [measure_detection(lv, scenario=args.scenario, robots=args.robots,
-                                 seed=args.seed + i, seconds=args.seconds)
-               for i in range(args.episodes)]
-        n = sum(r["robot_frames"] for r in per)
-        geo = sum(r["geometric_human_detection_rate"] * r["robot_frames"] for r in per)
-        pix = sum(r["human_detection_rate"] * r["robot_frames"] for r in per)
-        both = sum(r["recall_vs_geometric"] * r["geometric_human_detection_rate"]
-                   * r["robot_frames"] for r in per)
-        rows.append({"blur": lv.blur_kernel_px, "noise": lv.noise_std_8bit, "robot_frames": n,
-                     "human_detection_rate": round(pix / n, 4),
-                     "failed_detections": round(1 - pix / n, 4),
-                     "geometric_human_detection_rate": round(geo / n, 4),
-                     "recall_vs_geometric": round(both / geo, 4) if geo else None})
+    rows = pooled_detection_study(range(args.seed, args.seed + args.episodes),
+                                  scenario=args.scenario, robots=args.robots,
+                                  seconds=args.seconds)
     print(f"Pixel detector, scenario {args.scenario}, {args.robots} robots, every camera "
           f"damaged, {args.episodes} x {args.seconds:g} s, seeds {args.seed}..")
     print("| blur | noise | robot-frames | failed detections | human detection | "

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import logging
 import signal
-import threading
 
 from peer.zenoh_args import add_zenoh_args
+from swarm_cli.signals import stop_on_signals
 
 log = logging.getLogger("swarm.peer")
 
@@ -57,14 +57,7 @@ def run(args: argparse.Namespace) -> int:
         log.error("%s", exc)
         return 2
 
-    stop = threading.Event()
-
-    def _stop(signum: int, _frame: object) -> None:
-        log.info("%s: signal %d, stopping", cfg.robot, signum)
-        stop.set()
-
-    signal.signal(signal.SIGINT, _stop)
-    signal.signal(signal.SIGTERM, _stop)
+    stop = stop_on_signals(lambda signum: log.info("%s: signal %d, stopping", cfg.robot, signum))
 
     from peer.engine import Engine
     from peer.logs import EventLog

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
-import threading
 
 from peer.zenoh_args import add_zenoh_args
 from swarm_cli.camera_args import add_camera_args, camera_options
+from swarm_cli.signals import stop_on_signals
 
 log = logging.getLogger("swarm.sim")
 
@@ -60,13 +59,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         log.error("%s", exc)
         return 2
-    stop = threading.Event()
-
-    def _stop(signum: int, _frame: object) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGINT, _stop)
-    signal.signal(signal.SIGTERM, _stop)
+    stop = stop_on_signals()
     with zenoh.open(zconf) as session:
         try:
             n = run_bridge(session, cfg, stop)

@@ -120,16 +120,14 @@ def _noise_study(args: argparse.Namespace) -> Any:
     """The camera-noise study (issue 6) as one more study of ``all``. It renders camera
     images, so it lives with the simulator (sim_bridge.noise_eval), which swarm.studies must
     not import: it joins here, at the command line."""
-    from sim_bridge.noise_eval import NoiseEvalConfig, noise_table_markdown, run_noise_eval
+    from sim_bridge.noise_eval import NoiseEvalConfig, noise_report_markdown, run_noise_eval
     from swarm.bundle import ModelBank
     from swarm.studies.context import StudyResult
 
     cfg = NoiseEvalConfig(seed=args.seed, episodes=args.noise_episodes, workers=args.workers)
     payload = run_noise_eval(ModelBank.load(args.weights), cfg,
                              progress=not args.no_progress)
-    md = (f"{cfg.ego_robot}'s camera damaged, its peers clean; scenario {cfg.scenario}, "
-          f"{cfg.robots} robots, {cfg.episodes} x {cfg.seconds:g} s episodes per level, "
-          f"pixel detector. Ours (paper).\n\n" + noise_table_markdown(payload["rows"]))
+    md = noise_report_markdown(cfg, payload)
     cmd = shlex.join(["swarm", "eval", "noise", "--seed", str(args.seed), "--episodes",
                       str(args.noise_episodes)])
     return StudyResult("noise", payload, md, command=cmd)

@@ -5,11 +5,10 @@ message rates, drops and rejections. Connect from any machine, e.g.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
-import threading
 
 from peer.zenoh_args import add_zenoh_args
+from swarm_cli.signals import stop_on_signals
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -34,9 +33,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"swarm watch: {exc}", file=sys.stderr)
         return 2
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    stop = stop_on_signals()
     with zenoh.open(conf) as session:
         return run_watch(session, args.fleet, max(0.2, args.interval), args.once, sys.stdout,
                          stop)

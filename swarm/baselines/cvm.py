@@ -156,8 +156,14 @@ class ConstantVelocityModel:
         Predictions are only made on frames with a measurement (the robot sees the human).
         """
         horizon = self.config.horizon_s if horizon_s is None else horizon_s
+        return self.predict_horizons(meas, stations, (horizon,))[0]
+
+    def predict_horizons(self, meas: np.ndarray, stations: np.ndarray,
+                         horizons_s: Sequence[float]) -> list[np.ndarray]:
+        """:meth:`predict` for several horizons, filtering the measurements once."""
         pos, vel = self.track(meas)
-        return nearest_station(pos + horizon * vel, stations, np.all(np.isfinite(meas), -1))
+        valid = np.all(np.isfinite(meas), -1)
+        return [nearest_station(pos + h * vel, stations, valid) for h in horizons_s]
 
     def fit_horizon(self, meas: Sequence[np.ndarray], labels: Sequence[np.ndarray],
                     stations: Sequence[np.ndarray],
