@@ -44,12 +44,15 @@ class EventLog:
         # defer: keep lines until flush(), so that the node publishes first and logs after.
         self.defer = defer
         self._pending: list[str] = []
+        self._pending_since: float | None = None  # monotonic time of the oldest pending line
         self._lock = threading.Lock()
         self.lines = 0
 
     def _write(self, line: str) -> None:
         with self._lock:
             if self.defer:
+                if not self._pending:
+                    self._pending_since = time.monotonic()
                 self._pending.append(line)
                 return
             self._emit([line])
@@ -62,10 +65,16 @@ class EventLog:
         except (BrokenPipeError, ValueError):
             pass  # reader gone (demo ended) or stream closed: keep running quietly
 
+    def pending_s(self) -> float:
+        """How long the oldest deferred line has waited, seconds (0 if none)."""
+        since = self._pending_since
+        return 0.0 if since is None else time.monotonic() - since
+
     def flush(self) -> None:
         with self._lock:
             if self._pending:
                 lines, self._pending = self._pending, []
+                self._pending_since = None
                 self._emit(lines)
 
     def _json(self, event: str, fields: dict[str, Any]) -> None:

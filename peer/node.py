@@ -37,6 +37,8 @@ log = logging.getLogger("peer.node")
 
 # Longest single wait of the loop: bounds how late a stop request is noticed.
 WAIT_SLICE_S = 0.05
+# Longest a log line waits for the loop to go idle.
+LOG_DELAY_MAX_S = 0.25
 
 
 class PeerNode:
@@ -137,7 +139,13 @@ class PeerNode:
                 self._handle(session, ev)
             eng.poll()
             self._publish(session)
-            eng.events.flush()  # log after publishing: the log is not on the critical path
+            # Log when the burst of a frame is over (the wait timed out with no round
+            # gathering), or after LOG_DELAY_MAX_S at the latest: writing, and the demo
+            # reading and parsing the lines, would otherwise take the CPU from the robots
+            # still working on the frame.
+            if (ev is None and eng.next_deadline() is None) or \
+                    eng.events.pending_s() > LOG_DELAY_MAX_S:
+                eng.events.flush()
             if next_summary is not None and time.monotonic() >= next_summary:
                 eng.events.summary(eng.counters(), final=False)
                 next_summary = time.monotonic() + every

@@ -7,16 +7,17 @@ n votes. Each step is timed separately over many repetitions; the total is timed
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 
 import numpy as np
-import torch
 
 from swarm.bundle import ModelBank
 from swarm.consensus import SimpleVote, consensus
 from swarm.features import get_extractor
-from swarm.graph import build_graphs, collate
+from swarm.graph import build_graphs
+from swarm.nn.numpy_forward import NumpyGCN, NumpyWindowGRU, softmax
 from swarm.observation import FrameObservation
 
 
@@ -38,7 +39,6 @@ def time_calls(fn: Callable[[], object], iters: int, warmup: int = 20) -> list[f
     return out
 
 
-@torch.no_grad()
 def frame_compute(bank: ModelBank, observations: list[FrameObservation], human: int,
                   iters: int = 500, robots: int = 4) -> dict[str, object]:
     """Per-frame compute of one robot for one human, in microseconds.
@@ -53,7 +53,6 @@ def frame_compute(bank: ModelBank, observations: list[FrameObservation], human: 
     ext = get_extractor(c.extractor)
     n = min(max(robots, 2), c.n_max)
     model = bank.collective_for(n)
-    window = torch.zeros(1, c.frames, model.in_dim)
     rng = np.random.default_rng(0)
     votes = [SimpleVote(int(rng.integers(4)), float(rng.random()), float(rng.random()))
              for _ in range(robots)]
@@ -67,24 +66,27 @@ def frame_compute(bank: ModelBank, observations: list[FrameObservation], human: 
         return build_graphs(obs(), ext, c.edge_decay_m)[human]
 
     g = graph()
+    # The robot's per-frame path runs the models in NumPy (swarm.nn.numpy_forward).
+    np_gcn = NumpyGCN(bank.gcn, bank.gnn_head)
+    np_gru = NumpyWindowGRU(model)
+    window = np.zeros((c.frames, model.in_dim), np.float32)
 
     def gcn() -> object:
-        e = bank.gcn(collate([g]))
-        return bank.gnn_head(e)
+        return np_gcn([g])
 
     def gru() -> object:
-        return model(window)
+        return np_gru(window)
 
     def vote() -> object:
         return consensus(votes, c.w_v, c.w_c)
 
     def total() -> object:
         gg = build_graphs(obs(), ext, c.edge_decay_m)[human]
-        e = bank.gcn(collate([gg]))
-        bank.gnn_head(e)
-        window[0, -1, :c.embed_dim] = e[0]
-        out = model(window)
-        torch.softmax(out[0, 0], -1)
+        e, logits = np_gcn([gg])
+        softmax(logits)
+        window[-1, :c.embed_dim] = e[0]
+        out = np_gru(window)
+        softmax(out[0])
         return consensus(votes, c.w_v, c.w_c)
 
     stages = {name: percentiles_us(time_calls(fn, iters))
@@ -93,7 +95,8 @@ def frame_compute(bank: ModelBank, observations: list[FrameObservation], human: 
     res: dict[str, object] = percentiles_us(time_calls(total, iters))
     res["stages"] = stages
     res["mode"] = f"collective-{n}"
-    res["threads"] = torch.get_num_threads()
+    # The NumPy forward's BLAS threads (the swarm command sets one; see numpy_forward).
+    res["blas_threads"] = os.environ.get("OPENBLAS_NUM_THREADS", "default")
     return res
 
 

@@ -24,13 +24,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from swarm.bundle import ModelBank
 from swarm.features import get_extractor
-from swarm.graph import build_graphs, collate
+from swarm.graph import build_graphs
 from swarm.keypoints import KEYPOINT_DIM, observation_keypoints
-from swarm.nn.temporal import confidence
+from swarm.nn.numpy_forward import NumpyGCN, NumpyWindowGRU, softmax
 from swarm.observation import FrameObservation
 
 log = logging.getLogger(__name__)
@@ -101,11 +100,14 @@ class RobotPerception:
         self.window = bank.config.window
         self.extractor = get_extractor(bank.config.extractor)
         self._history: dict[int, dict[int, _Slot]] = {}
+        # The GCN's and the GRUs' forward in NumPy (swarm.nn.numpy_forward: cheaper than torch
+        # calls on one frame's graphs and one window); weights copied from the bank on first use.
+        self._fast: dict[int, NumpyWindowGRU] = {}
+        self._gcn: NumpyGCN | None = None
         self._latest = -1
 
     # -- frame in ----------------------------------------------------------------------------
 
-    @torch.no_grad()
     def embed(self, obs: FrameObservation) -> dict[int, HumanFrame]:
         """Embed every human seen in ``obs``; updates the window history."""
         if obs.robot != self.robot:
@@ -115,9 +117,10 @@ class RobotPerception:
         if not graphs:
             return {}
         humans = sorted(graphs)
-        emb = self.bank.gcn(collate([graphs[h] for h in humans]))
-        probs = torch.softmax(self.bank.gnn_head(emb), dim=-1).numpy()
-        emb_np = emb.numpy()
+        if self._gcn is None:
+            self._gcn = NumpyGCN(self.bank.gcn, self.bank.gnn_head)
+        emb_np, logits = self._gcn([graphs[h] for h in humans])
+        probs = softmax(logits)
         out: dict[int, HumanFrame] = {}
         for i, h in enumerate(humans):
             kp = observation_keypoints(obs, h)
@@ -143,7 +146,6 @@ class RobotPerception:
         slot.peer_mean = np.mean(np.stack(embs), axis=0).astype(np.float32) if embs else None
         return len(embs)
 
-    @torch.no_grad()
     def decide(self, human: int, frame: int,
                peer_embeddings: Mapping[str, np.ndarray]) -> Vote | None:
         """The robot's vote for ``human`` at ``frame``, None if it does not see the human."""
@@ -155,29 +157,38 @@ class RobotPerception:
         n = 1 + k
         mode = mode_name(n, self.config.n_max)
         x = self.window_input(human, frame, collective=n > 1)
-        model = self.bank.ego if n == 1 else self.bank.collective_for(n)
-        logits = model(torch.from_numpy(x)[None])[0]
-        pred, conf, probs = confidence(logits[:1])
-        forecast = logits[1:].argmax(-1).numpy().astype(np.int64)
-        return Vote(int(pred[0]), float(conf[0]), now.visibility, mode, probs[0].numpy(),
-                    forecast, self.robot, human, frame)
+        logits = self._window_model(n)(x)  # (1 + H, A)
+        probs = softmax(logits[0])
+        pred = int(np.argmax(probs))  # first maximum, as torch.max: the vote's confidence
+        forecast = logits[1:].argmax(-1).astype(np.int64)
+        return Vote(pred, float(probs[pred]), now.visibility, mode, probs, forecast,
+                    self.robot, human, frame)
+
+    def _window_model(self, n: int) -> NumpyWindowGRU:
+        """The NumPy forward of the ego (n = 1) or collective-n GRU (built once, on first use)."""
+        key = 1 if n <= 1 else min(n, self.config.n_max)
+        fast = self._fast.get(key)
+        if fast is None:
+            model = self.bank.ego if key == 1 else self.bank.collective_for(key)
+            fast = self._fast[key] = NumpyWindowGRU(model)
+        return fast
 
     def window_input(self, human: int, frame: int, collective: bool) -> np.ndarray:
         """(F, 162) ego or (F, 290) collective input for the window ending at ``frame``."""
-        d = self.config.embed_dim
+        d, k = self.config.embed_dim, KEYPOINT_DIM
         hist = self._history.get(human, {})
-        rows = []
-        for off in self.window.offsets:
+        offsets = self.window.offsets
+        # Filled in place: this runs on every vote, on the robot's critical path.
+        x = np.zeros((len(offsets), 2 * d + k if collective else d + k), dtype=np.float32)
+        for i, off in enumerate(offsets):
             s = hist.get(frame + int(off))
-            own = np.zeros(d + KEYPOINT_DIM, dtype=np.float32)
-            if s is not None and s.embedding is not None:
-                own[:d], own[d:] = s.embedding, s.keypoints
-            if collective:
-                peer = s.peer_mean if s is not None and s.peer_mean is not None else np.zeros(
-                    d, np.float32)
-                own = np.concatenate([own, peer])
-            rows.append(own)
-        return np.stack(rows).astype(np.float32)
+            if s is None:
+                continue
+            if s.embedding is not None:
+                x[i, :d], x[i, d:d + k] = s.embedding, s.keypoints
+            if collective and s.peer_mean is not None:
+                x[i, d + k:] = s.peer_mean
+        return x
 
     # -- history -----------------------------------------------------------------------------
 

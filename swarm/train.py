@@ -66,6 +66,14 @@ class TrainConfig:
     peer_drop_max: float = 0.4
     # Chance that a robot not seeing the human at t still contributes on past frames.
     peer_extra_prob: float = 0.5
+    # Start collective-2 from the ego-GRU and each collective-n from collective-(n-1), peer
+    # columns at zero (False, the default: each from its own seeded initialisation).
+    # Measured with `swarm eval scenarios --seed 1000 --episodes 30`: on the shipped bank's
+    # data (40 episodes per scenario) warm starts give collective_t 93.5 / 88.5 / 87.4 in
+    # scenarios 1-3, fresh starts 93.8 / 88.3 / 87.1 (a wash); on 24 episodes of scenario 3
+    # (the size of a study's on-demand bank) warm-started collectives stayed at the ego
+    # solution (83.2, ego 83.5; fresh 84.5), and a 10-frame window lost to a 3-frame one.
+    collective_warm_start: bool = False
     # Caps the steps per epoch so that a large data set costs bounded time per epoch.
     max_steps_per_epoch: int | None = 200
     # Wall-clock budget of all stages together, seconds (None: no cap), shared out by
@@ -318,10 +326,12 @@ def train_bank(train_eps: Sequence[Episode], val_eps: Sequence[Episode],
     reports["gcn"] = train_gcn(bank, tr, va, cfg)
     ws_tr, ws_va = build_windows(bank, tr), build_windows(bank, va)
     reports["ego"] = train_ego(bank, ws_tr, ws_va, cfg)
-    # Each collective model starts from the previous one (collective-2 from the ego model).
+    # With collective_warm_start each collective model starts from the previous one
+    # (collective-2 from the ego model); else from its own seeded initialisation.
     prev: WindowGRU = bank.ego
     for n in config.robot_counts:
-        reports[f"collective-{n}"] = train_collective(bank, n, ws_tr, ws_va, cfg, prev)
+        warm = prev if cfg.collective_warm_start else None
+        reports[f"collective-{n}"] = train_collective(bank, n, ws_tr, ws_va, cfg, warm)
         prev = bank.collective_for(n)
     reports["cnn1d"] = train_cnn1d(bank, ws_tr, ws_va, cfg)
     cvm_scores = fit_cvm(bank, tr)

@@ -13,6 +13,7 @@ as a sparse COO tensor of shape (N, N): entry
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 
@@ -39,3 +40,14 @@ def dense_normalized_adjacency(adj: torch.Tensor) -> torch.Tensor:
     a = adj.to(torch.float32) + torch.eye(adj.shape[0])
     inv_sqrt = a.sum(dim=1).rsqrt()
     return inv_sqrt[:, None] * a * inv_sqrt[None, :]
+
+
+def normalized_adjacency_numpy(edge_index: np.ndarray, edge_weight: np.ndarray,
+                               num_nodes: int) -> np.ndarray:
+    """Dense (num_nodes, num_nodes) float32 :math:`\\hat{A}` in NumPy, from the same
+    ``edge_index`` (2, E) / ``edge_weight`` (E,) as :func:`normalized_adjacency` (duplicate
+    edges add up, as there): for the few small graphs of one robot's frame."""
+    a = np.eye(num_nodes, dtype=np.float32)
+    np.add.at(a, (edge_index[0], edge_index[1]), np.asarray(edge_weight, np.float32))
+    inv_sqrt = 1.0 / np.sqrt(np.maximum(a.sum(axis=1), 1e-12))
+    return (inv_sqrt[:, None] * a * inv_sqrt[None, :]).astype(np.float32)

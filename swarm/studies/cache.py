@@ -17,7 +17,7 @@ import logging
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -49,9 +49,12 @@ class Variant:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def key(self, ctx: StudyContext) -> str:
+        # The whole training recipe is in the key (not only the budget): a changed default
+        # of swarm.train (say, how collective models start) must not serve a stale bank.
+        recipe = {k: v for k, v in asdict(train_config(ctx)).items() if k != "progress"}
         blob = {"bank_format": BANK_FORMAT, "config": self.config.to_dict(),
                 "robots": self.robots, "humans": self.humans, "augment": self.augment,
-                "train": ctx.train.as_dict(), "extra": self.extra}
+                "train": ctx.train.as_dict(), "recipe": recipe, "extra": self.extra}
         raw = json.dumps(blob, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(raw.encode()).hexdigest()[:16]
 
@@ -59,6 +62,14 @@ class Variant:
         # Keyed by content only: two studies asking for the same bank share one file (the
         # window study's 2 s bank is the humans study's single-appearance bank).
         return ctx.cache_dir / "banks" / f"{self.key(ctx)}.pt"
+
+
+def train_config(ctx: StudyContext) -> TrainConfig:
+    """The training configuration of on-demand banks: swarm.train's defaults, capped by the
+    context's budget."""
+    b = ctx.train
+    return TrainConfig(seed=b.seed, budget_s=b.budget_s, gcn_epochs=b.gcn_epochs,
+                       gru_epochs=b.gru_epochs, cnn_epochs=b.cnn_epochs, progress=ctx.progress)
 
 
 def load_cached(path: Path) -> ModelBank:
@@ -105,9 +116,7 @@ def get_bank(ctx: StudyContext, v: Variant,
     train, val = training_episodes(ctx, v)
     log.info("%s: training on %d episodes (%d val), %s -> %s", v.name, len(train), len(val),
              ctx.train.as_dict(), path)
-    b = ctx.train
-    tcfg = TrainConfig(seed=b.seed, budget_s=b.budget_s, gcn_epochs=b.gcn_epochs,
-                       gru_epochs=b.gru_epochs, cnn_epochs=b.cnn_epochs, progress=ctx.progress)
+    tcfg = train_config(ctx)
     meta = {"variant": v.name, "key": v.key(ctx), "train": ctx.train.as_dict(),
             "robots": v.robots, "humans": v.humans, "augment": v.augment}
     bank = trainer(train, val, v.config, tcfg, meta)

@@ -3,9 +3,17 @@
 One bank with collective models up to n = 6, trained on demand on 6-robot episodes (cached).
 Each count k uses the first k robots of the same fresh 6-robot episodes, so every count sees
 the same worker trajectories. With one robot there is no collective mode (collective_t "-"),
-and the consensus is that robot's ego vote. Besides the accuracy on the frames that have a
-decision, the table gives the share of frames that have one (some robot sees the worker) and
-the accuracy over all frames, which is where more robots pay off most.
+and the consensus is that robot's ego vote.
+
+Every count is scored on the same (frame, worker) pairs, so that the rows compare:
+
+- ``consensus``: over all pairs of the episodes; a pair that none of the k robots sees has no
+  decision and counts as wrong (a robot that lost the worker from view cannot tell where they
+  are heading; seeing more of the hall is what more robots are for);
+- ``consensus_r1``: over the pairs that r1, the robot of k = 1, sees: what the others add to
+  the decision where the single robot has one (equal coverage);
+- ``coverage``: share of pairs that some robot sees; ``consensus_decided``: accuracy over the
+  covered pairs only (a different set for every k, the easiest one for k = 1).
 """
 
 from __future__ import annotations
@@ -25,20 +33,26 @@ from swarm.studies.tables import clean, paired_table
 
 SCENARIO = 3
 MAX_ROBOTS = 6
-COLUMNS = [("Ego t", "ego_t"), ("Coll. t", "collective_t"), ("Consensus", "consensus"),
-           ("Covered", "coverage"), ("Consensus, all frames", "consensus_all")]
+COLUMNS = [("Ego t", "ego_t"), ("Coll. t", "collective_t"),
+           ("Consensus, all frames", "consensus"), ("Consensus, r1's frames", "consensus_r1"),
+           ("Covered", "coverage"), ("Consensus, covered frames", "consensus_decided")]
 
 
 def coverage(preds: Sequence[EpisodePredictions]) -> dict[str, float]:
-    """``coverage``: share of (frame, worker) pairs that at least one robot sees, so that the
-    swarm has a decision; ``consensus_all``: correct decisions over all pairs (a pair nobody
-    sees has no decision and counts as wrong). ``consensus`` itself is over covered pairs
-    only, so it cannot show what more robots add by seeing more of the hall."""
+    """The consensus scored on fixed sets of (frame, worker) pairs (see the module docstring):
+    ``consensus`` (all pairs), ``consensus_r1`` (pairs robot 0 sees), ``coverage``,
+    ``consensus_decided`` (covered pairs)."""
     n = sum(p.label.size for p in preds)
     covered = sum(int(np.sum(p.consensus >= 0)) for p in preds)
     right = sum(int(np.sum(p.consensus == p.label)) for p in preds)
-    return {"coverage": covered / n if n else float("nan"),
-            "consensus_all": right / n if n else float("nan")}
+    n_r1 = sum(int(np.sum(p.seen[0])) for p in preds)
+    right_r1 = sum(int(np.sum((p.consensus == p.label) & p.seen[0])) for p in preds)
+
+    def ratio(a: int, b: int) -> float:
+        return a / b if b else float("nan")
+
+    return {"consensus": ratio(right, n), "consensus_r1": ratio(right_r1, n_r1),
+            "coverage": ratio(covered, n), "consensus_decided": ratio(right, covered)}
 
 
 def variant(max_robots: int = MAX_ROBOTS) -> Variant:
@@ -53,7 +67,7 @@ def run(ctx: StudyContext) -> StudyResult:
     rows = []
     for k in tqdm(range(1, max_r + 1), desc="count: robots", disable=not ctx.progress):
         preds = [predict_episode(bank, first_robots(ep, k)) for ep in eps]
-        acc = {**pooled(preds), **coverage(preds)}
+        acc = {**pooled(preds), **coverage(preds)}  # coverage's consensus replaces pooled's
         rows.append({"robots": k, **{f: acc[f] for _, f in COLUMNS}})
     rows = clean(rows)
     md = (f"Scenario {SCENARIO}, first k of {max_r} robots, {len(eps)} episodes, bank "

@@ -4,6 +4,7 @@ import torch
 from swarm.graph import build_graphs, collate
 from swarm.nn.adjacency import dense_normalized_adjacency, normalized_adjacency
 from swarm.nn.gcn import GCN, GCNLayer, GNNHead
+from swarm.nn.numpy_forward import NumpyGCN
 from tests.swarm.synth import make_episode
 
 
@@ -45,6 +46,10 @@ def test_batch_equals_one_by_one():
         single = torch.cat([gcn(collate([g])) for g in graphs])
         assert batched.shape == (len(graphs), 128)
         torch.testing.assert_close(batched, single, atol=1e-5, rtol=1e-5)
+        # The robot's per-frame path (NumPy) computes the same embeddings and logits.
+        emb, logits = NumpyGCN(gcn, head)(graphs)
+        np.testing.assert_allclose(emb, batched.numpy(), atol=1e-5, rtol=1e-5)
+        np.testing.assert_allclose(logits, head(batched).numpy(), atol=1e-5, rtol=1e-5)
         assert head(batched).shape == (len(graphs), 4)
 
 
@@ -57,3 +62,17 @@ def test_reset_parameters_is_seeded():
         assert torch.equal(p, q)
     a.reset_parameters()
     assert not np.allclose(a.conv1.weight.detach(), b.conv1.weight.detach())
+
+
+def test_numpy_gcn_with_bias_matches_torch():
+    ep = make_episode(seed=4)
+    graphs = [g for f in range(0, 20, 4) for g in build_graphs(ep.observation(0, f)).values()]
+    torch.manual_seed(5)
+    gcn, head = GCN(63, 16, 8, bias=True).eval(), GNNHead(8)
+    with torch.no_grad():
+        for layer in (gcn.conv1, gcn.conv2):
+            layer.bias.uniform_(-0.5, 0.5)
+        ref = gcn(collate(graphs))
+        emb, logits = NumpyGCN(gcn, head)(graphs)
+        np.testing.assert_allclose(emb, ref.numpy(), atol=1e-5, rtol=1e-5)
+        np.testing.assert_allclose(logits, head(ref).numpy(), atol=1e-5, rtol=1e-5)

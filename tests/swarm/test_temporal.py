@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 import torch
 
-from swarm.nn.temporal import CollectiveGRU, EgoGRU, confidence
+from swarm.nn.numpy_forward import NumpyWindowGRU, softmax
+from swarm.nn.temporal import CollectiveGRU, EgoGRU, WindowGRU, confidence
 from swarm.window import WindowConfig
 
 
@@ -40,3 +41,19 @@ def test_window_validation():
         WindowConfig(0.0, 10)
     with pytest.raises(ValueError):
         WindowConfig(2.0, 0)
+
+
+@pytest.mark.parametrize("layers", [1, 2])
+def test_numpy_window_gru_matches_torch(layers):
+    torch.manual_seed(layers)
+    model = WindowGRU(in_dim=7, hidden_dim=5, horizon_frames=3, num_layers=layers).eval()
+    fast = NumpyWindowGRU(model)
+    x = torch.randn(4, 6, 7)
+    with torch.no_grad():
+        ref = model(x).numpy()
+    for i in range(4):
+        np.testing.assert_allclose(fast(x[i].numpy()), ref[i], rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(softmax(ref[0, 0]), torch.softmax(torch.from_numpy(ref[0, 0]),
+                                                                  -1).numpy(), rtol=1e-6)
+    with pytest.raises(ValueError):
+        fast(np.zeros((6, 8), np.float32))

@@ -45,7 +45,8 @@ EXPECTED_KEYS = {
     "robots": {"robot", "gnn", "ego_t", "ego_h", "collective_t", "collective_h", "consensus"},
     "errors": {"since_s", "samples", "gnn", "ego_t", "collective_t", "cvm"},
     "loss": {"model", "drop", "samples", "acc"},
-    "count": {"robots", "ego_t", "collective_t", "consensus", "coverage", "consensus_all"},
+    "count": {"robots", "ego_t", "collective_t", "consensus", "consensus_r1", "coverage",
+              "consensus_decided"},
     "window": {"seconds", "ego_t", "collective_t", "collective_h"},
     "frames": {"frames", "ego_t", "collective_t", "collective_h"},
     "humans": {"robot", "model", "human", "colour", "acc"},
@@ -80,7 +81,10 @@ def test_every_study_writes_its_json_shape(name, ctx, fast_training):
         assert [r["robots"] for r in rows] == [1, 2, 3] and rows[0]["collective_t"] is None
         cov = [r["coverage"] for r in rows]
         assert cov == sorted(cov)  # more robots never see less of the hall
-        assert all(r["consensus_all"] <= r["coverage"] for r in rows)
+        assert all(r["consensus"] <= r["coverage"] for r in rows)
+        # With one robot, its own frames are exactly the covered ones.
+        assert rows[0]["consensus_r1"] == pytest.approx(rows[0]["consensus_decided"])
+        assert rows[0]["consensus"] == pytest.approx(rows[0]["consensus_decided"] * cov[0])
     for f in res.figures:
         assert f.stat().st_size > 1000
     if name in ("count", "window", "frames", "humans"):
