@@ -46,18 +46,19 @@ _DECODERS: dict[str, Callable[[bytes], Message]] = {
 }
 
 
-def encode(msg: Message) -> bytes:
-    """msgpack bytes of a message.
+def encode(msg: Message, *, ts: float | None = None) -> bytes:
+    """msgpack bytes of a message; with ``ts``, of the message stamped with that time.
 
     The message is validated again first (its arrays may have been mutated in place since
-    construction), so encode never emits what decode would reject. Raises CodecError on an
-    invalid message, TypeError on an object that is not a message.
+    construction), so encode never emits what decode would reject; stamping happens in that
+    same pass (a publisher that takes the time just before sending pays one validation, not
+    two). Raises CodecError on an invalid message, TypeError on an object that is not a message.
     """
     if type(msg) not in MESSAGE_TYPES.values():
         raise TypeError(
             f"encode: expected one of {[t.__name__ for t in _types()]}, got {type(msg).__name__}"
         )
-    checked = dataclasses.replace(msg)
+    checked = dataclasses.replace(msg) if ts is None else dataclasses.replace(msg, ts=ts)
     return pack(checked.to_wire(), msg.KIND)
 
 

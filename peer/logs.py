@@ -43,7 +43,7 @@ class EventLog:
         self.stream = stream if stream is not None else sys.stdout
         # defer: keep lines until flush(), so that the node publishes first and logs after.
         self.defer = defer
-        self._pending: list[str] = []
+        self._pending: list[str | dict[str, Any]] = []  # lines, or JSON objects to encode
         self._pending_since: float | None = None  # monotonic time of the oldest pending line
         self._lock = threading.Lock()
         self.lines = 0
@@ -73,13 +73,21 @@ class EventLog:
     def flush(self) -> None:
         with self._lock:
             if self._pending:
-                lines, self._pending = self._pending, []
+                items, self._pending = self._pending, []
                 self._pending_since = None
-                self._emit(lines)
+                self._emit([x if isinstance(x, str) else _dumps(x) for x in items])
 
     def _json(self, event: str, fields: dict[str, Any]) -> None:
         obj = {"t": round(time.time(), 6), "robot": self.robot, "event": event, **fields}
-        self._write(json.dumps(obj, separators=(",", ":"), default=_jsonable))
+        with self._lock:
+            if self.defer:
+                # Encoded at flush time, off the frame's critical path (the vote or decision
+                # that caused the event leaves first).
+                if not self._pending:
+                    self._pending_since = time.monotonic()
+                self._pending.append(obj)
+                return
+        self._write(_dumps(obj))
 
     def mode(self, human: int, frame: int, old: str, new: str, peers: list[str]) -> None:
         if self.json_lines:
@@ -116,6 +124,10 @@ class EventLog:
         else:
             self._write(f"{_stamp()} {self.robot} started fleet={data.get('fleet')} "
                         f"drop={data.get('drop')} zid={data.get('zid')}")
+
+
+def _dumps(obj: dict[str, Any]) -> str:
+    return json.dumps(obj, separators=(",", ":"), default=_jsonable)
 
 
 def _stamp() -> str:

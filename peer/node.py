@@ -136,8 +136,9 @@ class PeerNode:
             except queue.Empty:
                 ev = None
             if ev is not None:
-                self._handle(session, ev)
-            eng.poll()
+                self._handle(session, ev)  # advances whatever that message completes
+            if dl is not None and time.monotonic() >= dl:
+                eng.poll()  # a deadline passed: advance the rounds waiting on it
             self._publish(session)
             # Log when the burst of a frame is over (the wait timed out with no round
             # gathering), or after LOG_DELAY_MAX_S at the latest: writing, and the demo

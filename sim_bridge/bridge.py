@@ -16,7 +16,6 @@ two round-trip.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import threading
 import time
@@ -195,7 +194,7 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
         # frame's ts is taken just before its own encoding and publication.
         msgs = [frame_msg(obs, ts=0.0) for obs in wf.observations]
         for m in msgs:
-            pubs[m.robot].put(encode(dataclasses.replace(m, ts=time.time())))
+            pubs[m.robot].put(encode(m, ts=time.time()))
         truth_pub.put(encode(truth_msg(wf.frame, wf.humans, future)))
         published += 1
         if saver is not None:

@@ -31,6 +31,7 @@ save on these sizes and spin against the other robots' processes.
 from __future__ import annotations
 
 import numpy as np
+from scipy.special import expit
 
 from swarm.graph import Graph
 from swarm.nn.adjacency import normalized_adjacency_numpy
@@ -104,17 +105,24 @@ class NumpyWindowGRU:
         H = self.hidden
         seq = x
         h = np.zeros(H, np.float32)
-        for w_ih, w_hh, b_ih, b_hh in self.layers:
-            gi = seq @ w_ih + b_ih  # (F, 3H): the input side of every step at once
+        last = len(self.layers) - 1
+        for k, (w_ih, w_hh, b_ih, b_hh) in enumerate(self.layers):
+            # The input side of every step at once, with the r and z gates' hidden biases
+            # folded in (the n gate's stays inside r * (.)): fewer NumPy calls per step.
+            gi = seq @ w_ih + b_ih  # (F, 3H)
+            gi[:, :2 * H] += b_hh[:2 * H]
+            b_hn = b_hh[2 * H:]
             h = np.zeros(H, np.float32)
-            outs = np.empty((seq.shape[0], H), np.float32)
+            outs = np.empty((seq.shape[0], H), np.float32) if k < last else None
             for t in range(seq.shape[0]):
-                gh = h @ w_hh + b_hh
-                rz = 1.0 / (1.0 + np.exp(-(gi[t, :2 * H] + gh[:2 * H])))
-                n = np.tanh(gi[t, 2 * H:] + rz[:H] * gh[2 * H:])
+                gh = h @ w_hh
+                rz = expit(gi[t, :2 * H] + gh[:2 * H])
+                n = np.tanh(gi[t, 2 * H:] + rz[:H] * (gh[2 * H:] + b_hn))
                 h = n + rz[H:] * (h - n)  # (1 - z) n + z h
-                outs[t] = h
-            seq = outs
+                if outs is not None:
+                    outs[t] = h
+            if outs is not None:
+                seq = outs
         return (h @ self.w_out + self.b_out).reshape(self.out_shape)
 
 

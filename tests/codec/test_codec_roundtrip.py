@@ -164,6 +164,18 @@ def test_encode_revalidates_mutated_arrays() -> None:
     assert info.value.reason == "nonfinite"
 
 
+def test_encode_stamps_ts_and_still_validates() -> None:
+    msg = make_all()[2]
+    out = decode_embedding(encode(msg, ts=123.5))
+    assert out.ts == 123.5 and msg.ts != 123.5  # the message itself is left as it was
+    with pytest.raises(CodecError) as info:
+        encode(msg, ts=-1.0)
+    assert info.value.reason == "range"
+    msg.emb[0] = np.inf
+    with pytest.raises(CodecError):
+        encode(msg, ts=124.0)
+
+
 def test_encode_rejects_non_messages() -> None:
     with pytest.raises(TypeError):
         encode({"v": 1})  # type: ignore[arg-type]
