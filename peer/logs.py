@@ -48,16 +48,19 @@ class EventLog:
         self._lock = threading.Lock()
         self.lines = 0
 
-    def _write(self, line: str) -> None:
+    def _write(self, item: str | dict[str, Any]) -> None:
+        """A text line, or a JSON object (encoded when written: deferred, off the frame's
+        critical path, so the vote or decision that caused the event leaves first)."""
         with self._lock:
             if self.defer:
                 if not self._pending:
                     self._pending_since = time.monotonic()
-                self._pending.append(line)
+                self._pending.append(item)
                 return
-            self._emit([line])
+            self._emit([item])
 
-    def _emit(self, lines: list[str]) -> None:
+    def _emit(self, items: list[str | dict[str, Any]]) -> None:
+        lines = [x if isinstance(x, str) else _dumps(x) for x in items]
         try:
             self.stream.write("".join(x + "\n" for x in lines))
             self.stream.flush()
@@ -75,19 +78,10 @@ class EventLog:
             if self._pending:
                 items, self._pending = self._pending, []
                 self._pending_since = None
-                self._emit([x if isinstance(x, str) else _dumps(x) for x in items])
+                self._emit(items)
 
     def _json(self, event: str, fields: dict[str, Any]) -> None:
-        obj = {"t": round(time.time(), 6), "robot": self.robot, "event": event, **fields}
-        with self._lock:
-            if self.defer:
-                # Encoded at flush time, off the frame's critical path (the vote or decision
-                # that caused the event leaves first).
-                if not self._pending:
-                    self._pending_since = time.monotonic()
-                self._pending.append(obj)
-                return
-        self._write(_dumps(obj))
+        self._write({"t": round(time.time(), 6), "robot": self.robot, "event": event, **fields})
 
     def mode(self, human: int, frame: int, old: str, new: str, peers: list[str]) -> None:
         if self.json_lines:
