@@ -4,8 +4,10 @@ guard and the per-frame gathering."""
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import logging
+import time
 
 import numpy as np
 import pytest
@@ -14,6 +16,7 @@ from peer import guard as G
 from peer.config import PeerConfig
 from peer.drops import DropInjector
 from peer.gather import EMB, VOTE, FrameGather
+from peer.logs import EventLog
 from peer.membership import Membership
 from peer.zenoh_args import add_zenoh_args, config_overrides, forward_args, parse_cfg_pair
 
@@ -313,3 +316,21 @@ def test_adaptive_only_vote_is_waited_for_to_the_vote_deadline():
     assert g.ready(0.030) == [] and g.next_deadline(0.030) == pytest.approx(0.08)
     g.add(VOTE, "r2", 0, 7, "v", 0.045)
     assert [s.action for s in g.ready(0.045)] == ["conclude"] and not rnd.vote_timed_out
+
+
+def test_deferred_event_log_holds_lines_and_json_until_flush():
+    out = io.StringIO()
+    log = EventLog("r1", json_lines=True, stream=out, defer=True)
+    assert log.pending_s() == 0.0
+    log.mode(1, 7, "ego", "collective-2", ["r2"])
+    log.decision(human=1, frame=7, pred=np.int64(2), n=2)
+    assert out.getvalue() == "" and log.pending_s() >= 0.0
+    t_events = time.time()
+    log.flush()
+    lines = [json.loads(x) for x in out.getvalue().splitlines()]
+    assert [e["event"] for e in lines] == ["mode", "decision"]
+    assert lines[1]["pred"] == 2 and all(e["t"] <= t_events for e in lines)
+    assert log.pending_s() == 0.0
+    text = io.StringIO()
+    EventLog("r1", stream=text).mode(1, 8, "ego", "collective-2", ["r2"])  # not deferred
+    assert "frame=8 mode ego -> collective-2" in text.getvalue()
