@@ -4,7 +4,9 @@ the demo's scoring; the CLI flags; the deploy files parse."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -118,3 +120,17 @@ def test_deploy_files():
         subprocess.run(["bash", "-n", str(ROOT / "deploy" / script)], check=True)
     unit = (ROOT / "deploy/systemd/swarm-peer@.service").read_text()
     assert "ExecStart=" in unit and "--robot %i" in unit and "KillSignal=SIGINT" in unit
+
+
+@pytest.mark.parametrize("given, expected", [(None, "1"), ("3", "3")])
+def test_swarm_command_runs_numpy_with_one_blas_thread_unless_told(given, expected):
+    # Set before NumPy loads (the robots' per-frame NumPy forward; docs/models.md, speed).
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    if given is not None:
+        env["OPENBLAS_NUM_THREADS"] = given
+    code = ("import swarm_cli, os, numpy; "
+            "print(os.environ['OPENBLAS_NUM_THREADS'], os.environ['MKL_NUM_THREADS'])")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=60, check=True)
+    assert out.stdout.split() == [expected, "1"]
