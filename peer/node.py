@@ -144,8 +144,8 @@ class PeerNode:
             # gathering), or after LOG_DELAY_MAX_S at the latest: writing, and the demo
             # reading and parsing the lines, would otherwise take the CPU from the robots
             # still working on the frame.
-            if (ev is None and eng.next_deadline() is None) or \
-                    eng.events.pending_s() > LOG_DELAY_MAX_S:
+            idle = ev is None and (dl is None or eng.next_deadline() is None)
+            if idle or eng.events.pending_s() > LOG_DELAY_MAX_S:
                 eng.events.flush()
             if next_summary is not None and time.monotonic() >= next_summary:
                 eng.events.summary(eng.counters(), final=False)

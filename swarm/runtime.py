@@ -101,9 +101,12 @@ class RobotPerception:
         self.extractor = get_extractor(bank.config.extractor)
         self._history: dict[int, dict[int, _Slot]] = {}
         # The GCN's and the GRUs' forward in NumPy (swarm.nn.numpy_forward: cheaper than torch
-        # calls on one frame's graphs and one window); weights copied from the bank on first use.
-        self._fast: dict[int, NumpyWindowGRU] = {}
-        self._gcn: NumpyGCN | None = None
+        # calls on one frame's graphs and one window), weights copied from the bank here;
+        # the GRUs keyed by robot count, 1 for the ego model.
+        self._gcn_np = NumpyGCN(self.bank.gcn, self.bank.gnn_head)
+        self._gru_np = {1: NumpyWindowGRU(self.bank.ego)}
+        self._gru_np.update({n: NumpyWindowGRU(self.bank.collective_for(n))
+                             for n in self.config.robot_counts})
         self._latest = -1
 
     # -- frame in ----------------------------------------------------------------------------
@@ -117,9 +120,7 @@ class RobotPerception:
         if not graphs:
             return {}
         humans = sorted(graphs)
-        if self._gcn is None:
-            self._gcn = NumpyGCN(self.bank.gcn, self.bank.gnn_head)
-        emb_np, logits = self._gcn([graphs[h] for h in humans])
+        emb_np, logits = self._gcn_np([graphs[h] for h in humans])
         probs = softmax(logits)
         out: dict[int, HumanFrame] = {}
         for i, h in enumerate(humans):
@@ -157,21 +158,12 @@ class RobotPerception:
         n = 1 + k
         mode = mode_name(n, self.config.n_max)
         x = self.window_input(human, frame, collective=n > 1)
-        logits = self._window_model(n)(x)  # (1 + H, A)
+        logits = self._gru_np[min(n, self.config.n_max)](x)  # (1 + H, A)
         probs = softmax(logits[0])
         pred = int(np.argmax(probs))  # first maximum, as torch.max: the vote's confidence
         forecast = logits[1:].argmax(-1).astype(np.int64)
         return Vote(pred, float(probs[pred]), now.visibility, mode, probs, forecast,
                     self.robot, human, frame)
-
-    def _window_model(self, n: int) -> NumpyWindowGRU:
-        """The NumPy forward of the ego (n = 1) or collective-n GRU (built once, on first use)."""
-        key = 1 if n <= 1 else min(n, self.config.n_max)
-        fast = self._fast.get(key)
-        if fast is None:
-            model = self.bank.ego if key == 1 else self.bank.collective_for(key)
-            fast = self._fast[key] = NumpyWindowGRU(model)
-        return fast
 
     def window_input(self, human: int, frame: int, collective: bool) -> np.ndarray:
         """(F, 162) ego or (F, 290) collective input for the window ending at ``frame``."""

@@ -38,10 +38,9 @@ COLUMNS = [("Ego t", "ego_t"), ("Coll. t", "collective_t"),
            ("Covered", "coverage"), ("Consensus, covered frames", "consensus_decided")]
 
 
-def coverage(preds: Sequence[EpisodePredictions]) -> dict[str, float]:
-    """The consensus scored on fixed sets of (frame, worker) pairs (see the module docstring):
-    ``consensus`` (all pairs), ``consensus_r1`` (pairs robot 0 sees), ``coverage``,
-    ``consensus_decided`` (covered pairs)."""
+def fixed_frame_scores(preds: Sequence[EpisodePredictions]) -> dict[str, float]:
+    """``consensus`` over all (frame, worker) pairs, ``consensus_r1`` over the pairs robot 0
+    sees, and ``coverage`` (see the module docstring)."""
     n = sum(p.label.size for p in preds)
     covered = sum(int(np.sum(p.consensus >= 0)) for p in preds)
     right = sum(int(np.sum(p.consensus == p.label)) for p in preds)
@@ -52,7 +51,7 @@ def coverage(preds: Sequence[EpisodePredictions]) -> dict[str, float]:
         return a / b if b else float("nan")
 
     return {"consensus": ratio(right, n), "consensus_r1": ratio(right_r1, n_r1),
-            "coverage": ratio(covered, n), "consensus_decided": ratio(right, covered)}
+            "coverage": ratio(covered, n)}
 
 
 def variant(max_robots: int = MAX_ROBOTS) -> Variant:
@@ -67,7 +66,8 @@ def run(ctx: StudyContext) -> StudyResult:
     rows = []
     for k in tqdm(range(1, max_r + 1), desc="count: robots", disable=not ctx.progress):
         preds = [predict_episode(bank, first_robots(ep, k)) for ep in eps]
-        acc = {**pooled(preds), **coverage(preds)}  # coverage's consensus replaces pooled's
+        acc = pooled(preds)  # its consensus is over the covered pairs
+        acc = {**acc, "consensus_decided": acc["consensus"], **fixed_frame_scores(preds)}
         rows.append({"robots": k, **{f: acc[f] for _, f in COLUMNS}})
     rows = clean(rows)
     md = (f"Scenario {SCENARIO}, first k of {max_r} robots, {len(eps)} episodes, bank "

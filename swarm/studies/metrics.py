@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 
 from swarm.classes import NUM_ACTIONS
-from swarm.evaluate import METRICS, EpisodePredictions, accuracy_counts
+from swarm.evaluate import METRICS, EpisodePredictions, summarize
 
 
 def only_robot(p: EpisodePredictions, r: int) -> EpisodePredictions:
@@ -28,12 +28,8 @@ def only_human(p: EpisodePredictions, h: int) -> EpisodePredictions:
 
 def pooled(preds: Iterable[EpisodePredictions]) -> dict[str, float]:
     """Pooled accuracy per metric of :mod:`swarm.evaluate` (NaN where no sample)."""
-    tot = {m: [0, 0] for m in METRICS}
-    for p in preds:
-        for m, (a, b) in accuracy_counts(p).items():
-            tot[m][0] += a
-            tot[m][1] += b
-    return {m: (a / b if b else float("nan")) for m, (a, b) in tot.items()}
+    acc = summarize(list(preds))
+    return {m: float(acc[m]) for m in METRICS}
 
 
 def confusion(preds: Sequence[EpisodePredictions], which: str) -> np.ndarray:

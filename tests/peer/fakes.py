@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from codec import EmbeddingMsg, FrameMsg, VoteMsg
+from peer.gather import EMB
 from peer.perception import OwnEmbedding, OwnVote
 
 CAM = np.array([600.0, 600.0, 320.0, 240.0, 640.0, 480.0, 1.0, 12.0], dtype=np.float32)
@@ -75,3 +76,14 @@ class FakePerception:
 
     def versions(self):
         return {"bank": "fake/1"}
+
+
+def delivered_round(gather, frame: int = 0, peers: tuple[str, ...] = ("r2", "r3"),
+                    human: int = 1, t0: float = 0.0) -> None:
+    """A finished round of ``gather`` in which every peer delivered its embedding of ``human``
+    1 ms after our frame and we voted at 2 ms: the history "likely to deliver" rests on."""
+    rnd = gather.start(frame, {human}, set(peers), now=t0)
+    for p in peers:
+        gather.add(EMB, p, frame, human, "e", t0 + 0.001)
+    rnd.start_votes(t0 + 0.002)
+    gather.finish(rnd)

@@ -20,6 +20,8 @@ from peer.logs import EventLog
 from peer.membership import Membership
 from peer.zenoh_args import add_zenoh_args, config_overrides, forward_args, parse_cfg_pair
 
+from .fakes import delivered_round
+
 
 def _parse(argv):
     p = argparse.ArgumentParser()
@@ -292,11 +294,7 @@ def test_adaptive_likely_peer_that_goes_silent_costs_a_margin_not_the_deadline()
     g = FrameGather(deadline_s=0.04, vote_deadline_s=0.04)
     g.lags.extend([0.002] * 30)  # likely margin 1.5 * 2 + 1 = 4 ms
     g.spreads.extend([0.001] * 20)
-    r0 = g.start(0, {1}, {"r2", "r3"}, now=0.0)
-    g.add(EMB, "r2", 0, 1, "e", 0.001)
-    g.add(EMB, "r3", 0, 1, "e", 0.001)
-    r0.start_votes(0.002)
-    g.finish(r0)
+    delivered_round(g)
     r1 = g.start(1, {1}, {"r2", "r3"}, now=1.0)
     g.add(EMB, "r2", 1, 1, "e", 1.002)  # r3 (likely) says nothing: it no longer sees
     assert g.ready(1.0055) == []

@@ -7,6 +7,7 @@ from codec import SeenMsg, encode, seen_key
 from peer import guard as G
 from peer.gather import EMB, SEEN, VOTE, FrameGather
 
+from .fakes import delivered_round
 from .test_engine import emb, kinds, make, own, vote
 
 
@@ -62,11 +63,7 @@ def test_gather_announced_human_we_do_not_see_waits_only_for_its_vote():
 
 def test_gather_lost_seen_falls_back_to_the_deadline_rules():
     g = _gather(grace_s=0.005)
-    r0 = g.start(0, {1}, {"r2", "r3"}, now=0.0)
-    g.add(EMB, "r2", 0, 1, "e", 0.001)
-    g.add(EMB, "r3", 0, 1, "e", 0.001)
-    r0.start_votes(0.002)
-    g.finish(r0)
+    delivered_round(g)
     r1 = g.start(1, {1}, {"r2", "r3"}, now=1.0)
     g.add(SEEN, "r3", 1, -1, [], 1.0)  # r3 no longer sees human 1; r2's seen is lost
     # r2 delivered human 1 last round (likely): waited for to the deadline, r3 not at all.
