@@ -87,15 +87,14 @@ class GeometricDetector:
             los[in_view] = line_of_sight(eye, pts[in_view], owners[in_view], occ)
         vis_frac = (in_view & los).reshape(n_obj, n_pts).mean(axis=1)
         centre_depth = depth.reshape(n_obj, n_pts)[:, n_pts - 2]
-        for i in np.flatnonzero(vis_frac >= self.cfg.min_visible):
-            box = self._box(self.obj_corners[i], pose, cam)
-            if box is None:
-                continue
-            p = self.obj_base_p[i] * self._p_seen(vis_frac[i], centre_depth[i],
-                                                  box, self.cfg.half_range_m)
+        cand = np.flatnonzero(vis_frac >= self.cfg.min_visible)
+        boxes, ok = _boxes_from_corners(self.obj_corners[cand], pose, cam)
+        p_all = self.obj_base_p[cand] * self._p_seen_many(vis_frac[cand], centre_depth[cand],
+                                                          boxes, self.cfg.half_range_m)
+        for i, box, p in zip(cand[ok], boxes[ok], p_all[ok], strict=True):
             if rng.random() >= p:
                 continue
-            conf = float(np.clip(0.35 + 0.6 * p * q + rng.normal(0.0, 0.05), 0.05, 0.99))
+            conf = _clip(0.35 + 0.6 * p * q + rng.normal(0.0, 0.05), 0.05, 0.99)
             cls_l.append(self.obj_cls[i])
             box_l.append(self._jitter(box, cam, rng))
             conf_l.append(conf)
@@ -160,26 +159,31 @@ class GeometricDetector:
     def _p_seen(self, vis_frac: float, dist_m: float, box: np.ndarray,
                 half_range_m: float, full_visible: float = 0.55) -> float:
         q = self.cfg.quality
-        p_vis = float(np.clip((vis_frac - self.cfg.min_visible) /
-                              (full_visible - self.cfg.min_visible), 0.0, 1.0))
+        p_vis = _clip((vis_frac - self.cfg.min_visible) /
+                      (full_visible - self.cfg.min_visible), 0.0, 1.0)
         p_dist = 1.0 / (1.0 + np.exp((dist_m - half_range_m) / 1.5))
         h_px = float(box[3] - box[1])
         w_px = float(box[2] - box[0])
-        p_size = float(np.clip((min(h_px, w_px) - 4.0) / 10.0, 0.0, 1.0))
-        return p_vis * p_dist * p_size * q ** 1.5
+        p_size = _clip((min(h_px, w_px) - 4.0) / 10.0, 0.0, 1.0)
+        return float(p_vis * p_dist * p_size * q ** 1.5)
 
-    def _box(self, corners: np.ndarray, pose: np.ndarray, cam: CameraModel) -> np.ndarray | None:
-        uv, d = project(corners, pose, cam)
-        return _box_from_uv(uv[d > 0.3], cam)
+    def _p_seen_many(self, vis_frac: np.ndarray, dist_m: np.ndarray, boxes: np.ndarray,
+                     half_range_m: float, full_visible: float = 0.55) -> np.ndarray:
+        """``_p_seen`` of many objects at once: (K,) visible shares, ranges, (K, 4) boxes."""
+        q = self.cfg.quality
+        p_vis = np.clip((vis_frac - self.cfg.min_visible) /
+                        (full_visible - self.cfg.min_visible), 0.0, 1.0)
+        p_dist = 1.0 / (1.0 + np.exp((dist_m - half_range_m) / 1.5))
+        size = np.minimum(boxes[:, 3] - boxes[:, 1], boxes[:, 2] - boxes[:, 0])
+        p_size = np.clip((size - 4.0) / 10.0, 0.0, 1.0)
+        return p_vis * p_dist * p_size * q ** 1.5
 
     def _jitter(self, box: np.ndarray, cam: CameraModel, rng: np.random.Generator) -> np.ndarray:
         w, h = box[2] - box[0], box[3] - box[1]
         s = self.cfg.box_jitter / self.cfg.quality
-        j = box + rng.normal(0.0, 1.0, 4) * np.array([w, h, w, h]) * s
-        j[[0, 2]] = np.clip(j[[0, 2]], 0, cam.width_px - 1)
-        j[[1, 3]] = np.clip(j[[1, 3]], 0, cam.height_px - 1)
-        x1, x2 = sorted((j[0], j[2]))
-        y1, y2 = sorted((j[1], j[3]))
+        j = (box + rng.normal(0.0, 1.0, 4) * np.array([w, h, w, h]) * s).tolist()
+        x1, x2 = sorted(_clip(v, 0, cam.width_px - 1) for v in (j[0], j[2]))
+        y1, y2 = sorted(_clip(v, 0, cam.height_px - 1) for v in (j[1], j[3]))
         return np.array([x1, y1, max(x2, x1 + 1.0), max(y2, y1 + 1.0)])
 
     def _keypoints(self, h: HumanState, pose: np.ndarray, cam: CameraModel, uv: np.ndarray,
@@ -238,13 +242,33 @@ def _in_view(uv: np.ndarray, depth: np.ndarray, cam: CameraModel) -> np.ndarray:
 def _box_from_uv(uv: np.ndarray, cam: CameraModel) -> np.ndarray | None:
     if len(uv) == 0:
         return None
-    x1, y1 = np.nanmin(uv, axis=0)
-    x2, y2 = np.nanmax(uv, axis=0)
-    x1, x2 = np.clip([x1, x2], 0, cam.width_px - 1)
-    y1, y2 = np.clip([y1, y2], 0, cam.height_px - 1)
+    x1, y1 = np.nanmin(uv, axis=0).tolist()
+    x2, y2 = np.nanmax(uv, axis=0).tolist()
+    x1, x2 = _clip(x1, 0, cam.width_px - 1), _clip(x2, 0, cam.width_px - 1)
+    y1, y2 = _clip(y1, 0, cam.height_px - 1), _clip(y2, 0, cam.height_px - 1)
     if x2 - x1 < 2 or y2 - y1 < 2:
         return None
-    return np.array([x1, y1, x2, y2])
+    return np.array([x1, y1, x2, y2], dtype=np.float64)
+
+
+def _boxes_from_corners(corners: np.ndarray, pose: np.ndarray, cam: CameraModel
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """``_box_from_uv`` of many objects at once: (K, C, 3) corners -> (K, 4) boxes and (K,)
+    whether each has one (corners in front of the camera spanning at least 2 px)."""
+    k, c, _ = corners.shape
+    uv, d = project(corners.reshape(-1, 3), pose, cam)
+    uv, front = uv.reshape(k, c, 2), (d > 0.3).reshape(k, c)
+    lo = np.where(front[..., None], uv, np.inf).min(axis=1)
+    hi = np.where(front[..., None], uv, -np.inf).max(axis=1)
+    limit = np.array([cam.width_px - 1, cam.height_px - 1], dtype=np.float64)
+    lo, hi = np.clip(lo, 0, limit), np.clip(hi, 0, limit)
+    ok = front.any(axis=1) & (hi[:, 0] - lo[:, 0] >= 2) & (hi[:, 1] - lo[:, 1] >= 2)
+    return np.concatenate([lo, hi], axis=1), ok
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """np.clip of one number without NumPy's per-call overhead."""
+    return float(min(max(x, lo), hi))
 
 
 def _human_points(h: HumanState) -> np.ndarray:

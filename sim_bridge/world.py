@@ -118,11 +118,7 @@ class World:
     def reset(self, seed: int | None = None) -> WorldFrame:
         ss = np.random.SeedSequence(seed)
         human_ss, robot_ss, det_ss = ss.spawn(3)
-        h_rngs = [np.random.default_rng(s) for s in human_ss.spawn(self.num_humans)]
-        self.humans = [Human(i + 1, self.layout, self.walk_grid, self.fields, self.cfg, r)
-                       for i, r in enumerate(h_rngs)]
-        for h in self.humans:
-            h.others = [o for o in self.humans if o is not h]
+        self.humans = self._spawn_workers(human_ss)
         r_rngs = [np.random.default_rng(s) for s in robot_ss.spawn(self.num_robots)]
         self.robots = [Robot(p, self.layout, self.cfg.robots_move, self.robot_grid, r)
                        for p, r in zip(self.layout.robots[:self.num_robots], r_rngs,
@@ -133,6 +129,22 @@ class World:
         self.frame = 0
         self._seeded = True
         return self._observe()
+
+    def workers(self, seed: int) -> list[Human]:
+        """The workers ``reset(seed)`` starts with, on their own: no robots, no cameras.
+
+        Robots never change where a worker walks, so stepping these gives exactly the walks of
+        the episode of that seed, at a fraction of the cost (``sim_bridge.ceiling``).
+        """
+        return self._spawn_workers(np.random.SeedSequence(seed).spawn(3)[0])
+
+    def _spawn_workers(self, human_ss: np.random.SeedSequence) -> list[Human]:
+        rngs = [np.random.default_rng(s) for s in human_ss.spawn(self.num_humans)]
+        humans = [Human(i + 1, self.layout, self.walk_grid, self.fields, self.cfg, r)
+                  for i, r in enumerate(rngs)]
+        for h in humans:
+            h.others = [o for o in humans if o is not h]
+        return humans
 
     def step(self) -> WorldFrame:
         if not self._seeded:

@@ -15,9 +15,15 @@ drives all of it: numpy Generators and torch's generator are spawned from it per
 from __future__ import annotations
 
 import logging
+import os
+import pickle
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
+from itertools import repeat
+from multiprocessing import get_context
 from typing import Any
 
 import numpy as np
@@ -32,7 +38,7 @@ from swarm.data.episode import Episode
 from swarm.data.tensors import EpisodeTensors, tensorize
 from swarm.data.windows import IGNORE_LABEL, WindowSet
 from swarm.embedding import embed_episode, embed_packed
-from swarm.features import WORLD_SCALE_M, get_extractor
+from swarm.features import WORLD_SCALE_M, NodeFeatureExtractor, get_extractor
 from swarm.graph import PackedGraphs
 from swarm.nn.temporal import WindowGRU
 from swarm.peer_sampling import fixed_peer_mask, sample_peer_mask
@@ -68,7 +74,7 @@ class TrainConfig:
     peer_extra_prob: float = 0.5
     # Start collective-2 from the ego-GRU and each collective-n from collective-(n-1), peer
     # columns at zero (False, the default: each from its own seeded initialisation).
-    # Measured with `swarm eval scenarios --seed 1000 --episodes 30`: on the shipped bank's
+    # Measured with `swarm eval scenarios --seed 1000 --episodes 30`: on the previous bank's
     # data (40 episodes per scenario) warm starts give collective_t 93.5 / 88.5 / 87.4 in
     # scenarios 1-3, fresh starts 93.8 / 88.3 / 87.1 (a wash); on 24 episodes of scenario 3
     # (the size of a study's on-demand bank) warm-started collectives stayed at the ego
@@ -81,6 +87,11 @@ class TrainConfig:
     # Off by default: a wall-clock cap makes the result depend on the machine's load, and the
     # same seed must give the same bank.
     budget_s: float | None = None
+    # Flush subnormal floats to zero while training (torch.set_flush_denormal; switched off
+    # again when train_bank returns, as it is the thread's FPU mode, NumPy's included). Weight
+    # decay drives the weights and Adam moments of unused inputs towards zero; once they are
+    # subnormal every step slows down: the 1D-CNN's epochs went from 33 s to 136 s in one run.
+    flush_denormal: bool = True
     progress: bool = True
 
     def __post_init__(self) -> None:
@@ -119,9 +130,34 @@ def _torch_seed(seed: int, stage: int) -> None:
     torch.manual_seed(int(np.random.SeedSequence([seed, stage, 1]).generate_state(1)[0]))
 
 
-def prepare(episodes: Sequence[Episode], config: BankConfig) -> list[EpisodeTensors]:
+def prepare(episodes: Sequence[Episode], config: BankConfig,
+            workers: int | None = 1) -> list[EpisodeTensors]:
+    """Graphs and features of every episode, in ``workers`` processes (None: up to 2).
+
+    The result does not depend on ``workers``. An extractor that cannot be sent to another
+    process (say, one defined in a notebook) is run in this one.
+    """
     extractor = get_extractor(config.extractor)
-    return [tensorize(ep, extractor, config.edge_decay_m) for ep in episodes]
+    workers = min(2, os.cpu_count() or 1) if workers is None else workers
+    workers = max(1, min(workers, len(episodes) // 4))
+    if workers > 1:
+        try:
+            pickle.dumps(extractor)
+        except (pickle.PicklingError, AttributeError, TypeError):
+            log.info("extractor %r cannot go to worker processes; building graphs in this one",
+                     config.extractor)
+            workers = 1
+    if workers == 1:
+        return [tensorize(ep, extractor, config.edge_decay_m) for ep in episodes]
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+        return list(pool.map(_tensorize, episodes, repeat(extractor),
+                             repeat(config.edge_decay_m), chunksize=4))
+
+
+def _tensorize(ep: Episode, extractor: NodeFeatureExtractor, edge_decay_m: float
+               ) -> EpisodeTensors:
+    # Module-level, so that a spawned worker process can find it.
+    return tensorize(ep, extractor, edge_decay_m)
 
 
 # -- stage 1: GCN ----------------------------------------------------------------------------
@@ -311,16 +347,38 @@ def fit_cvm(bank: ModelBank, train: Sequence[EpisodeTensors]) -> dict[float, flo
 
 def train_bank(train_eps: Sequence[Episode], val_eps: Sequence[Episode],
                config: BankConfig | None = None, cfg: TrainConfig | None = None,
-               meta: dict[str, Any] | None = None) -> ModelBank:
-    """Train every model of a bank on ``train_eps``, early-stopping on ``val_eps``."""
+               meta: dict[str, Any] | None = None, workers: int | None = 1) -> ModelBank:
+    """Train every model of a bank on ``train_eps``, early-stopping on ``val_eps``.
+
+    ``workers`` processes build the graphs (``prepare``); the bank does not depend on it.
+    """
     config = config or BankConfig()
     cfg = cfg or TrainConfig()
     if not train_eps or not val_eps:
         raise ValueError("training needs at least one train and one val episode")
+    with _flushing_denormals(cfg.flush_denormal):
+        return _train_bank(train_eps, val_eps, config, cfg, meta, workers)
+
+
+@contextmanager
+def _flushing_denormals(enabled: bool) -> Iterator[None]:
+    if not enabled:
+        yield
+        return
+    torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(False)
+
+
+def _train_bank(train_eps: Sequence[Episode], val_eps: Sequence[Episode], config: BankConfig,
+                cfg: TrainConfig, meta: dict[str, Any] | None, workers: int | None
+                ) -> ModelBank:
     t0 = time.perf_counter()
     _torch_seed(cfg.seed, 0)
     bank = ModelBank(config, CVMConfig(fps=config.fps))
-    tr, va = prepare(train_eps, config), prepare(val_eps, config)
+    tr, va = prepare(train_eps, config, workers), prepare(val_eps, config, workers)
     t_prep = time.perf_counter() - t0
     reports: dict[str, Any] = {}
     reports["gcn"] = train_gcn(bank, tr, va, cfg)

@@ -5,6 +5,8 @@
 ``swarm eval noise`` runs the camera-noise study (sim_bridge.noise_eval, docs/camera.md).
 ``swarm eval baselines`` prints the scenario-3 model comparison (GNN, ego, collective, CVM,
 1D-CNN, collective + consensus).
+``swarm eval ceiling`` trains a GRU on the worker's true state instead of perception: what a
+perfect view with the same window reaches (sim_bridge.ceiling).
 """
 
 from __future__ import annotations
@@ -68,6 +70,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--robots", type=int, default=3)
     q.add_argument("--json", type=Path, default=None, metavar="PATH")
     q.set_defaults(func=run_detection)
+    q = sub.add_parser("ceiling", help="a GRU on the worker's TRUE state: how far perfect "
+                                       "perception takes this window (sim_bridge.ceiling)")
+    q.add_argument("--scenario", type=int, default=3, choices=[1, 2, 3])
+    q.add_argument("--seed", type=int, default=1000,
+                   help="seed of the test episodes (the walks of `swarm eval scenarios --seed`)")
+    q.add_argument("--episodes", type=int, default=30, help="test episodes")
+    q.add_argument("--train-episodes", type=int, nargs="+", default=[40], metavar="N",
+                   help="training sizes to report (the bank trains on 40 per scenario)")
+    q.add_argument("--train-seed", type=int, default=0,
+                   help="seed of the training data (the walks of `swarm train --seed`)")
+    q.add_argument("--window-s", type=float, default=2.0)
+    q.add_argument("--frames", type=int, default=10)
+    q.add_argument("--json", type=Path, default=None, metavar="PATH")
+    q.add_argument("--threads", type=int, default=1, help="torch threads")
+    q.set_defaults(func=run_ceiling)
     from swarm_cli.cmd_studies import register_studies
 
     register_studies(sub)
@@ -192,6 +209,41 @@ def run_noise(args: argparse.Namespace) -> int:
     payload = run_noise_eval(bank, cfg, progress=True)
     print(noise_report_markdown(cfg, payload))
     _write(args, payload)
+    return 0
+
+
+def run_ceiling(args: argparse.Namespace) -> int:
+    import torch
+
+    from sim_bridge.ceiling import CeilingConfig
+    from sim_bridge.ceiling import run_ceiling as ceiling
+    from swarm.window import WindowConfig
+
+    try:
+        cfg = CeilingConfig(scenario=args.scenario, train_episodes=tuple(args.train_episodes),
+                            test_episodes=args.episodes,
+                            train_seed=derived_seed(args.train_seed, args.scenario, "train"),
+                            test_seed=derived_seed(args.seed, args.scenario, "eval"),
+                            window=WindowConfig(args.window_s, args.frames))
+    except ValueError as exc:
+        print(f"swarm eval ceiling: {exc}", file=sys.stderr)
+        return 2
+    torch.set_num_threads(args.threads)
+    rows = ceiling(cfg)
+    sizes = sorted(set(args.train_episodes))
+    print(f"Scenario {args.scenario}: a GRU on the worker's true state, window "
+          f"{args.window_s:g} s / {args.frames} frames, accuracy % at frame t on "
+          f"{args.episodes} test episodes (seed {args.seed}), by training episodes")
+    print("| True state seen | " + " | ".join(f"{n} episodes" for n in sizes) + " |")
+    print("|---" * (len(sizes) + 1) + "|")
+    for names in dict.fromkeys(r["features"] for r in rows):
+        cells = [_pct(next(r["accuracy"] for r in rows
+                           if r["features"] == names and r["train_episodes"] == n))
+                 for n in sizes]
+        print(f"| {names} | " + " | ".join(cells) + " |")
+    _write(args, {"rows": rows, "scenario": args.scenario, "seed": args.seed,
+                  "episodes": args.episodes, "train_seed": args.train_seed,
+                  "window_s": args.window_s, "frames": args.frames})
     return 0
 
 

@@ -20,7 +20,7 @@ import numpy as np
 log = logging.getLogger("swarm.train")
 
 DEFAULT_OUT = "swarm/weights/default.pt"
-DEFAULT_EPISODES = 40
+DEFAULT_EPISODES = 60
 
 
 def derived_seed(seed: int, scenario: int, purpose: str) -> int:
@@ -65,7 +65,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--budget-s", type=float, default=None,
                    help="wall-clock cap of all training stages together (default: none; "
                         "a cap makes the result depend on the machine's load)")
-    p.add_argument("--workers", type=int, default=None, help="simulator worker processes")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes for the simulator and the graph building")
     p.add_argument("--vary-appearance", action="store_true",
                    help="give every training worker a random clothing colour (default: the "
                         "simulator's palette; measured: varying costs about 1 point and "
@@ -142,7 +143,8 @@ def run(args: argparse.Namespace) -> int:
     if args.budget_s is not None:
         tcfg["budget_s"] = args.budget_s
     meta = {"version": BANK_VERSION, "data": desc, "data_s": round(t_data, 1)}
-    bank = train_bank(data["train"], data["val"], config, TrainConfig(**tcfg), meta)
+    bank = train_bank(data["train"], data["val"], config, TrainConfig(**tcfg), meta,
+                      workers=args.workers)
     metrics: dict[str, Any] = {}
     for s in sorted({int(ep.meta.get("scenario", 0)) for ep in data["test"]}):
         eps = [ep for ep in data["test"] if int(ep.meta.get("scenario", 0)) == s]

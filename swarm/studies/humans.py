@@ -6,7 +6,7 @@ clothing-colour assignment. Two banks trained on demand with the same data and b
 ``single`` on the simulator's 1-worker episodes as they are (always the yellow worker, the
 paper's situation) and ``varied`` on the same episodes with random clothing colours
 (:mod:`swarm.data.appearance`). ``rows`` are the varied bank's; the single bank's are in
-``single_rows``, and the shipped bank's (trained on 1 yellow worker, 40 episodes of each
+``single_rows``, and the shipped bank's (trained on 1 yellow worker, 60 episodes of each
 scenario, full budget) in ``shipped_rows``. The consensus is shared by all robots without
 loss, so it is one figure per worker, repeated per robot as in the paper's table.
 """

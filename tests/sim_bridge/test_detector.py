@@ -1,6 +1,12 @@
 import numpy as np
 
-from sim_bridge.detector import DetectorConfig, visibility_ratio
+from sim_bridge.detector import (
+    DetectorConfig,
+    _box_from_uv,
+    _boxes_from_corners,
+    project,
+    visibility_ratio,
+)
 from sim_bridge.world import World
 from swarm.classes import NUM_KEYPOINTS, ObjectClass
 
@@ -16,7 +22,8 @@ def test_observations_are_well_formed():
         assert 0.0 <= o.visibility <= 1.0
         w, h = o.camera.width_px, o.camera.height_px
         assert np.all(o.boxes_px[:, 0] <= o.boxes_px[:, 2])
-        assert np.all((o.boxes_px >= 0) & (o.boxes_px[:, [0, 2]] < w).all() | True)
+        assert np.all(o.boxes_px >= 0)
+        assert np.all(o.boxes_px[:, [0, 2]] < w)
         assert np.all(o.boxes_px[:, [1, 3]] < h)
         assert np.all((o.confs > 0) & (o.confs < 1))
         for hid, kp in o.keypoints.items():
@@ -43,3 +50,25 @@ def test_quality_is_validated():
     except ValueError:
         return
     raise AssertionError
+
+
+def test_boxes_of_many_objects_equal_the_boxes_one_by_one():
+    # The detector boxes every object of a frame in one vectorised call; it must give exactly
+    # the per-object box (same pixels, same objects left out), or data sets change.
+    w = World(3)
+    w.reset(seed=3)
+    corners = w.detector.obj_corners
+    rng = np.random.default_rng(0)
+    cam = w.robots[0].camera
+    checked = 0
+    for _ in range(40):
+        pose = np.array([*rng.uniform([0, 0], w.layout.floor_m), rng.uniform(-np.pi, np.pi)])
+        boxes, ok = _boxes_from_corners(corners, pose, cam)
+        for k in range(len(corners)):
+            uv, d = project(corners[k], pose, cam)
+            one = _box_from_uv(uv[d > 0.3], cam)
+            assert ok[k] == (one is not None)
+            if one is not None:
+                np.testing.assert_array_equal(boxes[k], one)
+                checked += 1
+    assert checked > 100

@@ -42,3 +42,17 @@ def test_spec_validates():
     except ValueError:
         return
     raise AssertionError("seconds=0 must be rejected")
+
+
+def test_workers_alone_walk_the_episodes_walks():
+    # The ceiling study steps the workers without robots or cameras: same seed, same walks.
+    world = World(3, num_humans=2)
+    ep = record_episode(world, 11, 8.0)
+    workers = world.workers(11)
+    for t in range(ep.num_frames):
+        if t:
+            for w in workers:
+                w.step()
+        states = [w.state() for w in workers]
+        np.testing.assert_allclose([s.xy for s in states], ep.truth_pos[t], atol=1e-6)
+        assert [s.label for s in states] == list(ep.truth_label[t])

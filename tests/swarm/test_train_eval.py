@@ -2,6 +2,7 @@ import math
 
 import numpy as np
 import pytest
+import torch
 
 from swarm.evaluate import METRICS, evaluate, predict_episode
 from swarm.peer_sampling import sample_peer_mask
@@ -27,6 +28,10 @@ def test_training_is_reproducible(episodes):
     b = train_bank(episodes["train"][:2], episodes["val"], TINY, cfg)
     for (k, x), (_, y) in zip(a.state_dict().items(), b.state_dict().items(), strict=True):
         assert np.array_equal(x.numpy(), y.numpy()), k
+    # Training flushes subnormal floats to zero, and must leave the FPU mode as it found it.
+    tiny = np.finfo(np.float32).smallest_subnormal
+    assert np.float32(tiny) * np.float32(1.0) > 0
+    assert float(torch.tensor([tiny]) * 1.0) > 0
 
 
 def test_peer_mask_has_exactly_n_minus_1_peers_at_t():
@@ -49,3 +54,20 @@ def test_cvm_horizon_is_the_forecast_horizon_and_tuned_is_reported(episodes):
     assert bank.cvm.tuned_horizon_s is not None
     res = evaluate(bank, episodes["test"])
     assert 0.0 <= res["cvm_tuned"] <= 1.0
+
+
+def test_graphs_built_in_worker_processes_equal_those_built_here():
+    from swarm.config import BankConfig
+    from swarm.train import prepare
+    from tests.swarm.synth import make_episode
+
+    eps = [make_episode(seed=s, frames=30) for s in range(8)]
+    here = prepare(eps, BankConfig(), workers=1)
+    there = prepare(eps, BankConfig(), workers=2)
+    assert len(here) == len(there) == 8
+    for a, b in zip(here, there, strict=True):
+        np.testing.assert_array_equal(a.graph_index, b.graph_index)
+        np.testing.assert_array_equal(a.human_feat, b.human_feat)
+        np.testing.assert_array_equal(a.graphs.x, b.graphs.x)
+        np.testing.assert_array_equal(a.graphs.w, b.graphs.w)
+        np.testing.assert_array_equal(a.kp, b.kp)

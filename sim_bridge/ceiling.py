@@ -1,0 +1,205 @@
+"""How far a perfect view takes the prediction: a GRU on the worker's TRUE state.
+
+``swarm eval ceiling``. The bank's models see a worker through detections: boxes, keypoints,
+estimated floor positions. This study removes perception: it steps the simulated workers alone
+(no robots, no cameras; ``World.workers``, the same walks as the episodes of the same seeds),
+reads their true state every frame and trains a GRU of the bank's size on windows of that state,
+the same window as the bank's (2 s, 10 frames by default), to predict the frame's label. It is
+scored on every frame of fresh test episodes.
+
+What the GRU may see comes in blocks, added one at a time (``FEATURE_SETS``):
+
+=========  ====  ============================================================================
+block      dims  value per frame
+=========  ====  ============================================================================
+position   6     floor position / 10 m, distance to each station's work spot / 10 m
+heading    4     cos, sin of the body's yaw and of the head's yaw (world frame)
+motion     2     speed m/s, on the way (not dwelling at a station)
+posture    6     one-hot of the skeleton's posture (stand, walk, sit, bend, reach, reach high)
+=========  ====  ============================================================================
+
+The accuracy with every block is what a model with this window could reach if perception were
+perfect, on this layout and scenario, with this much training data; the gap to the bank's
+collective model is what perception costs. A learned model, so the figure grows with the
+training episodes: run several sizes (``train_episodes``) to see how far data alone goes.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from sim_bridge.episodes import episode_seeds
+from sim_bridge.humans import DT_S, HumanState
+from sim_bridge.skeleton import Posture
+from sim_bridge.world import World
+from swarm.nn.temporal import WindowGRU
+from swarm.training_loop import FitConfig, fit
+from swarm.window import WindowConfig
+
+log = logging.getLogger(__name__)
+
+POSTURES = list(Posture)
+FEATURE_SETS: tuple[tuple[str, ...], ...] = (
+    ("position",),
+    ("position", "heading"),
+    ("position", "heading", "motion"),
+    ("position", "heading", "motion", "posture"),
+)
+BLOCKS = ("position", "heading", "motion", "posture")
+WORLD_SCALE_M = 10.0
+
+
+@dataclass(frozen=True)
+class CeilingConfig:
+    scenario: int = 3
+    humans: int = 1
+    seconds: float = 60.0
+    # Training sizes to report, episodes each (15 % of each held out for early stopping).
+    train_episodes: tuple[int, ...] = (40,)
+    test_episodes: int = 30
+    train_seed: int = 0
+    test_seed: int = 1000
+    window: WindowConfig = field(default_factory=WindowConfig)
+    # Which blocks each reported GRU sees, one GRU per entry.
+    feature_sets: tuple[tuple[str, ...], ...] = FEATURE_SETS
+    hidden_dim: int = 128
+    # Longer than the bank's caps: small training sets take many short epochs to converge, and
+    # a ceiling should not be an undertrained model's.
+    epochs: int = 30
+    patience_epochs: int = 5
+    batch_windows: int = 512
+    lr: float = 3e-3
+    # Same cap per epoch as the bank's training (swarm.train.TrainConfig).
+    max_steps_per_epoch: int = 200
+    progress: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.train_episodes or min(self.train_episodes) < 2:
+            raise ValueError("train_episodes: sizes of at least 2 episodes")
+        if self.test_episodes < 1 or self.seconds <= 0 or self.humans < 1:
+            raise ValueError("test_episodes, seconds and humans must be positive")
+        if self.train_seed == self.test_seed:
+            raise ValueError("training and test episodes must come from different seeds")
+        unknown = {b for fs in self.feature_sets for b in fs} - set(BLOCKS)
+        if not self.feature_sets or not all(self.feature_sets) or unknown:
+            raise ValueError(f"feature_sets: non-empty sets of blocks {BLOCKS}, "
+                             f"unknown {sorted(unknown)}")
+
+
+@dataclass
+class Track:
+    """One worker through one episode: (T, D) blocks of true state and (T,) labels."""
+
+    blocks: dict[str, np.ndarray]
+    labels: np.ndarray
+
+    def features(self, names: Sequence[str]) -> np.ndarray:
+        return np.concatenate([self.blocks[n] for n in names], axis=1)
+
+
+def state_blocks(s: HumanState, work_spots: np.ndarray) -> dict[str, np.ndarray]:
+    """The feature blocks of one worker's state (docstring table)."""
+    posture = np.zeros(len(POSTURES), np.float32)
+    posture[POSTURES.index(s.posture)] = 1.0
+    dist = np.linalg.norm(work_spots - s.xy, axis=1)
+    return {
+        "position": np.concatenate([s.xy / WORLD_SCALE_M, dist / WORLD_SCALE_M]),
+        "heading": np.array([np.cos(s.body_yaw), np.sin(s.body_yaw),
+                             np.cos(s.head_yaw), np.sin(s.head_yaw)]),
+        "motion": np.array([s.speed_mps, float(s.walking)]),
+        "posture": posture,
+    }
+
+
+def record_tracks(world: World, seed: int, seconds: float) -> list[Track]:
+    """Every worker of the episode ``seed`` of ``world``, stepped without robots or cameras."""
+    workers = world.workers(seed)
+    spots = np.array([st.work_spot for st in world.layout.stations], dtype=np.float64)
+    rows: list[list[dict[str, np.ndarray]]] = [[] for _ in workers]
+    labels: list[list[int]] = [[] for _ in workers]
+    for t in range(round(seconds / DT_S)):
+        if t:
+            for w in workers:
+                w.step()
+        for i, w in enumerate(workers):
+            s = w.state()
+            rows[i].append(state_blocks(s, spots))
+            labels[i].append(s.label)
+    return [Track({k: np.stack([r[k] for r in rs]).astype(np.float32) for k in rs[0]},
+                  np.asarray(lab, dtype=np.int64)) for rs, lab in zip(rows, labels, strict=True)]
+
+
+def windows(tracks: Sequence[Track], names: Sequence[str], window: WindowConfig
+            ) -> tuple[torch.Tensor, torch.Tensor]:
+    """One window per frame of every track: (N, F, D) inputs (zeros before the start), (N,)."""
+    xs, ys = [], []
+    off = window.offsets
+    for tr in tracks:
+        x = tr.features(names)
+        idx = np.arange(len(x))[:, None] + off[None, :]                     # (T, F)
+        w = np.where((idx >= 0)[..., None], x[np.clip(idx, 0, None)], 0.0)   # (T, F, D)
+        xs.append(w)
+        ys.append(tr.labels)
+    return (torch.from_numpy(np.concatenate(xs).astype(np.float32)),
+            torch.from_numpy(np.concatenate(ys)))
+
+
+def train_and_score(train: Sequence[Track], val: Sequence[Track], test: Sequence[Track],
+                    names: Sequence[str], cfg: CeilingConfig, seed: int) -> dict[str, float]:
+    """Train one GRU on ``names`` of ``train`` (early stopping on ``val``); frame-t accuracy."""
+    xtr, ytr = windows(train, names, cfg.window)
+    xva, yva = windows(val, names, cfg.window)
+    xte, yte = windows(test, names, cfg.window)
+    torch.manual_seed(seed)
+    model = WindowGRU(xtr.shape[-1], cfg.hidden_dim, horizon_frames=0)
+
+    def loss_fn(idx: np.ndarray, rng: np.random.Generator) -> torch.Tensor:
+        i = torch.from_numpy(idx)
+        return F.cross_entropy(model(xtr[i])[:, 0], ytr[i])
+
+    def accuracy(x: torch.Tensor, y: torch.Tensor) -> float:
+        with torch.no_grad():
+            pred = torch.cat([model(x[i:i + 4096])[:, 0].argmax(-1)
+                              for i in range(0, len(x), 4096)])
+        return float((pred == y).float().mean())
+
+    fit_cfg = FitConfig(epochs=cfg.epochs, batch_size=cfg.batch_windows, lr=cfg.lr,
+                        patience_epochs=cfg.patience_epochs,
+                        max_steps_per_epoch=cfg.max_steps_per_epoch, progress=cfg.progress,
+                        desc="+".join(names))
+    report = fit(model, len(ytr), loss_fn, lambda: accuracy(xva, yva), fit_cfg,
+                 np.random.default_rng(seed))
+    return {"accuracy": accuracy(xte, yte), "val_accuracy": report.best_score,
+            "epochs": report.epochs, "train_windows": len(ytr), "test_windows": len(yte)}
+
+
+def run_ceiling(cfg: CeilingConfig) -> list[dict[str, object]]:
+    """Rows of (feature set, training episodes, test accuracy), feature sets x sizes."""
+    world = World(cfg.scenario, num_humans=cfg.humans)
+    t0 = time.perf_counter()
+    biggest = max(cfg.train_episodes)
+    pool = [record_tracks(world, s, cfg.seconds) for s in episode_seeds(cfg.train_seed, biggest)]
+    test = [t for s in episode_seeds(cfg.test_seed, cfg.test_episodes)
+            for t in record_tracks(world, s, cfg.seconds)]
+    log.info("recorded %d + %d episodes of true state in %.0f s", biggest, cfg.test_episodes,
+             time.perf_counter() - t0)
+    rows: list[dict[str, object]] = []
+    for size in sorted(cfg.train_episodes):
+        n_val = max(1, round(0.15 * size))
+        train = [t for ep in pool[:size - n_val] for t in ep]
+        val = [t for ep in pool[size - n_val:size] for t in ep]
+        for k, names in enumerate(cfg.feature_sets):
+            t1 = time.perf_counter()
+            seed = int(np.random.SeedSequence([cfg.train_seed, size, k]).generate_state(1)[0])
+            res = train_and_score(train, val, test, names, cfg, seed)
+            log.info("ceiling %s, %d episodes: %.4f (%.0f s)", "+".join(names), size,
+                     res["accuracy"], time.perf_counter() - t1)
+            rows.append({"features": "+".join(names), "train_episodes": size, **res})
+    return rows
