@@ -77,7 +77,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="seed of the test episodes (the walks of `swarm eval scenarios --seed`)")
     q.add_argument("--episodes", type=int, default=30, help="test episodes")
     q.add_argument("--train-episodes", type=int, nargs="+", default=[40], metavar="N",
-                   help="training sizes to report (the bank trains on 40 per scenario)")
+                   help="training sizes to report (the shipped bank has 42 of each scenario)")
     q.add_argument("--train-seed", type=int, default=0,
                    help="seed of the training data (the walks of `swarm train --seed`)")
     q.add_argument("--window-s", type=float, default=2.0)
