@@ -39,6 +39,7 @@ from sim_bridge.episodes import episode_seeds
 from sim_bridge.humans import DT_S, HumanState
 from sim_bridge.skeleton import Posture
 from sim_bridge.world import World
+from swarm.features import WORLD_SCALE_M
 from swarm.nn.temporal import WindowGRU
 from swarm.training_loop import FitConfig, fit
 from swarm.window import WindowConfig
@@ -52,8 +53,7 @@ FEATURE_SETS: tuple[tuple[str, ...], ...] = (
     ("position", "heading", "motion"),
     ("position", "heading", "motion", "posture"),
 )
-BLOCKS = ("position", "heading", "motion", "posture")
-WORLD_SCALE_M = 10.0
+BLOCKS = FEATURE_SETS[-1]
 
 
 @dataclass(frozen=True)

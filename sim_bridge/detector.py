@@ -89,7 +89,7 @@ class GeometricDetector:
         centre_depth = depth.reshape(n_obj, n_pts)[:, n_pts - 2]
         cand = np.flatnonzero(vis_frac >= self.cfg.min_visible)
         boxes, ok = _boxes_from_corners(self.obj_corners[cand], pose, cam)
-        p_all = self.obj_base_p[cand] * self._p_seen_many(vis_frac[cand], centre_depth[cand],
+        p_all = self.obj_base_p[cand] * self._p_seen(vis_frac[cand], centre_depth[cand],
                                                           boxes, self.cfg.half_range_m)
         for i, box, p in zip(cand[ok], boxes[ok], p_all[ok], strict=True):
             if rng.random() >= p:
@@ -119,7 +119,8 @@ class GeometricDetector:
                 continue
             dist = float(np.hypot(h.xy[0] - pose[0], h.xy[1] - pose[1]))
             # People are the class a detector is best at, even half hidden.
-            p = 0.99 * self._p_seen(vf, dist, box, self.cfg.human_half_range_m, 0.35)
+            p = 0.99 * float(self._p_seen(np.array([vf]), np.array([dist]), box[None],
+                                          self.cfg.human_half_range_m, 0.35)[0])
             if rng.random() >= p:
                 continue
             seen_humans += 1
@@ -156,20 +157,9 @@ class GeometricDetector:
             colors=np.asarray(color_l, dtype=np.float32).reshape(m, 3),
             keypoints=kps, visibility=float(visibility))
 
-    def _p_seen(self, vis_frac: float, dist_m: float, box: np.ndarray,
-                half_range_m: float, full_visible: float = 0.55) -> float:
-        q = self.cfg.quality
-        p_vis = _clip((vis_frac - self.cfg.min_visible) /
-                      (full_visible - self.cfg.min_visible), 0.0, 1.0)
-        p_dist = 1.0 / (1.0 + np.exp((dist_m - half_range_m) / 1.5))
-        h_px = float(box[3] - box[1])
-        w_px = float(box[2] - box[0])
-        p_size = _clip((min(h_px, w_px) - 4.0) / 10.0, 0.0, 1.0)
-        return float(p_vis * p_dist * p_size * q ** 1.5)
-
-    def _p_seen_many(self, vis_frac: np.ndarray, dist_m: np.ndarray, boxes: np.ndarray,
+    def _p_seen(self, vis_frac: np.ndarray, dist_m: np.ndarray, boxes: np.ndarray,
                      half_range_m: float, full_visible: float = 0.55) -> np.ndarray:
-        """``_p_seen`` of many objects at once: (K,) visible shares, ranges, (K, 4) boxes."""
+        """Detection probability of K things: (K,) visible shares, ranges, (K, 4) boxes."""
         q = self.cfg.quality
         p_vis = np.clip((vis_frac - self.cfg.min_visible) /
                         (full_visible - self.cfg.min_visible), 0.0, 1.0)

@@ -117,7 +117,7 @@ class World:
 
     def reset(self, seed: int | None = None) -> WorldFrame:
         ss = np.random.SeedSequence(seed)
-        human_ss, robot_ss, det_ss = ss.spawn(3)
+        human_ss, robot_ss, det_ss = _streams(ss)
         self.humans = self._spawn_workers(human_ss)
         r_rngs = [np.random.default_rng(s) for s in robot_ss.spawn(self.num_robots)]
         self.robots = [Robot(p, self.layout, self.cfg.robots_move, self.robot_grid, r)
@@ -136,7 +136,7 @@ class World:
         Robots never change where a worker walks, so stepping these gives exactly the walks of
         the episode of that seed, at a fraction of the cost (``sim_bridge.ceiling``).
         """
-        return self._spawn_workers(np.random.SeedSequence(seed).spawn(3)[0])
+        return self._spawn_workers(_streams(np.random.SeedSequence(seed))[0])
 
     def _spawn_workers(self, human_ss: np.random.SeedSequence) -> list[Human]:
         rngs = [np.random.default_rng(s) for s in human_ss.spawn(self.num_humans)]
@@ -211,6 +211,11 @@ class World:
             model = pixel_model if not isinstance(pixel_model, str | Path | None) \
                 else load_model(pixel_model)
             self.pixel_detector = PixelDetector(model, self.num_humans)
+
+
+def _streams(ss: np.random.SeedSequence) -> list[np.random.SeedSequence]:
+    """The episode seed's independent streams: workers, robots, detectors (in that order)."""
+    return ss.spawn(3)
 
 
 def _square(xy: np.ndarray, r: float) -> np.ndarray:

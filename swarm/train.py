@@ -22,7 +22,6 @@ from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
-from itertools import repeat
 from multiprocessing import get_context
 from typing import Any
 
@@ -149,15 +148,25 @@ def prepare(episodes: Sequence[Episode], config: BankConfig,
             workers = 1
     if workers == 1:
         return [tensorize(ep, extractor, config.edge_decay_m) for ep in episodes]
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-        return list(pool.map(_tensorize, episodes, repeat(extractor),
-                             repeat(config.edge_decay_m), chunksize=4))
+    # The extractor goes to each worker once, when it starts, not with every episode.
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
+                             initializer=_init_worker,
+                             initargs=(extractor, config.edge_decay_m)) as pool:
+        return list(pool.map(_tensorize, episodes, chunksize=4))
 
 
-def _tensorize(ep: Episode, extractor: NodeFeatureExtractor, edge_decay_m: float
-               ) -> EpisodeTensors:
+_WORKER_ARGS: tuple[NodeFeatureExtractor, float] | None = None
+
+
+def _init_worker(extractor: NodeFeatureExtractor, edge_decay_m: float) -> None:
+    global _WORKER_ARGS
+    _WORKER_ARGS = (extractor, edge_decay_m)
+
+
+def _tensorize(ep: Episode) -> EpisodeTensors:
     # Module-level, so that a spawned worker process can find it.
-    return tensorize(ep, extractor, edge_decay_m)
+    assert _WORKER_ARGS is not None, "_init_worker runs first in every worker"
+    return tensorize(ep, *_WORKER_ARGS)
 
 
 # -- stage 1: GCN ----------------------------------------------------------------------------
