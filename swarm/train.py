@@ -1,8 +1,10 @@
 """Training of a model bank, stage by stage.
 
-1. GCN + GNN head on single frames: cross-entropy on the frame's action, plus an auxiliary
-   regression of the human's floor position from the embedding (it keeps the geometry in the
-   128 numbers that the GRUs later read motion from; the auxiliary head is not shipped).
+1. GCN + GNN head on single frames: cross-entropy on the frame's action, plus auxiliary
+   targets read from the embedding by heads that are not shipped: the human's floor position
+   and the human node's input features (they keep the geometry in the 128 numbers that the
+   GRUs later read motion from), and the direction the human walks in and whether they walk
+   (the cues that tell destinations apart right after a worker sets off).
 2. Embeddings of every robot-frame with the GCN frozen, then the ego-GRU and one collective-GRU
    per robot count n = 2..n_max on observation windows (:mod:`swarm.peer_sampling` chooses the
    peers), loss = CE(frame t) + ``forecast_weight`` * mean CE(frames t+1..t+H).
@@ -65,6 +67,12 @@ class TrainConfig:
     # Weight of reconstructing the human node's input features from the embedding: keeps in
     # the embedding what the GRUs need but the per-frame label does not (viewing ray, range).
     gcn_aux_recon_weight: float = 0.5
+    # Weight of two ground-truth motion targets of stage 1: the unit vector of the direction
+    # the human walks in (squared error, on walking frames only) and the walking flag (binary
+    # CE). `swarm eval ceiling` shows heading and motion are what separate destinations once
+    # position is known; with 1.0 the bank gained 0.4-0.7 points of collective_t in every
+    # scenario over 0 (docs/models.md section 6). 0 disables them.
+    gcn_aux_motion_weight: float = 1.0
     # Weight of the forecast frames' mean CE relative to frame t's.
     forecast_weight: float = 1.0
     # Packet loss seen in training: per-window peer drop probability ~ U(0, peer_drop_max).
@@ -98,7 +106,8 @@ class TrainConfig:
             raise ValueError("epochs must be >= 1")
         if not 0.0 <= self.peer_drop_max < 1.0 or not 0.0 <= self.peer_extra_prob <= 1.0:
             raise ValueError("peer_drop_max must be in [0, 1), peer_extra_prob in [0, 1]")
-        if self.forecast_weight < 0 or self.gcn_aux_pos_weight < 0:
+        if min(self.forecast_weight, self.gcn_aux_pos_weight, self.gcn_aux_recon_weight,
+               self.gcn_aux_motion_weight) < 0:
             raise ValueError("loss weights must be >= 0")
 
     def fit_config(self, epochs: int, batch: int, desc: str, share: float) -> FitConfig:
@@ -171,31 +180,80 @@ def _tensorize(ep: Episode) -> EpisodeTensors:
 
 # -- stage 1: GCN ----------------------------------------------------------------------------
 
-def _graph_table(tensors: Sequence[EpisodeTensors]) -> tuple[PackedGraphs, np.ndarray,
-                                                             np.ndarray]:
-    """All seen graphs with their labels (G,) and true positions (G, 2)/WORLD_SCALE_M."""
-    packs, labels, pos = [], [], []
+# Walking slower than this (metres between the frames either side) gives no direction target.
+MIN_MOTION_M = 0.05
+
+
+def motion_targets(truth_pos: np.ndarray, truth_walking: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Walking direction (T, H, 2) unit vectors and where it is defined (T, H) bool.
+
+    The direction at frame t is that of p[t+1] - p[t-1] (one-sided at the episode's ends),
+    defined on walking frames that move at least ``MIN_MOTION_M``.
+    """
+    p = truth_pos.astype(np.float32)
+    d = np.zeros_like(p)
+    if len(p) >= 3:
+        d[1:-1] = p[2:] - p[:-2]
+        d[0], d[-1] = d[1], d[-2]
+    n = np.linalg.norm(d, axis=-1, keepdims=True)
+    valid = truth_walking & (n[..., 0] > MIN_MOTION_M)
+    return d / np.maximum(n, 1e-6), valid
+
+
+@dataclass
+class GraphTable:
+    """Every seen graph of a split with its stage-1 targets, G graphs in graph order.
+
+    labels (G,) int64; pos (G, 2) true floor position / WORLD_SCALE_M; heading (G, 2) walking
+    direction, heading_valid (G,) bool; walking (G,) float32 0/1.
+    """
+
+    graphs: PackedGraphs
+    labels: np.ndarray
+    pos: np.ndarray
+    heading: np.ndarray
+    heading_valid: np.ndarray
+    walking: np.ndarray
+
+
+def _graph_table(tensors: Sequence[EpisodeTensors]) -> GraphTable:
+    packs, labels, pos, heading, valid, walking = [], [], [], [], [], []
     for et in tensors:
         r, t, h = np.nonzero(et.seen)
         order = np.argsort(et.graph_index[r, t, h])
         r, t, h = r[order], t[order], h[order]
+        d, v = motion_targets(et.truth_pos, et.truth_walking)
         packs.append(et.graphs)
         labels.append(et.label[t, h])
         pos.append(et.truth_pos[t, h] / WORLD_SCALE_M)
-    return (PackedGraphs.concat(packs), np.concatenate(labels).astype(np.int64),
-            np.concatenate(pos).astype(np.float32))
+        heading.append(d[t, h])
+        valid.append(v[t, h])
+        walking.append(et.truth_walking[t, h].astype(np.float32))
+    c = np.concatenate
+    return GraphTable(PackedGraphs.concat(packs), c(labels).astype(np.int64),
+                      c(pos).astype(np.float32), c(heading).astype(np.float32), c(valid),
+                      c(walking))
 
 
 def train_gcn(bank: ModelBank, train: Sequence[EpisodeTensors], val: Sequence[EpisodeTensors],
               cfg: TrainConfig) -> FitReport:
     _torch_seed(cfg.seed, 1)
     rng = _rng(cfg.seed, 1)
-    g_tr, y_tr, p_tr = _graph_table(train)
-    g_va, y_va, _ = _graph_table(val)
-    aux = nn.Linear(bank.config.embed_dim, 2)
-    recon = nn.Linear(bank.config.embed_dim, bank.config.feat_dim)
-    y_tr_t, p_tr_t = torch.from_numpy(y_tr), torch.from_numpy(p_tr)
-    model = nn.ModuleList([bank.gcn, bank.gnn_head, aux, recon])
+    tab, tab_va = _graph_table(train), _graph_table(val)
+    g_tr, g_va, y_va = tab.graphs, tab_va.graphs, tab_va.labels
+    dim = bank.config.embed_dim
+    aux = nn.Linear(dim, 2)
+    recon = nn.Linear(dim, bank.config.feat_dim)
+    heads = [bank.gcn, bank.gnn_head, aux, recon]
+    motion = None
+    if cfg.gcn_aux_motion_weight > 0:
+        motion = nn.Linear(dim, 3)  # walking direction (2) and walking logit (1)
+        heads.append(motion)
+    y_tr_t, p_tr_t = torch.from_numpy(tab.labels), torch.from_numpy(tab.pos)
+    d_tr_t, v_tr_t = torch.from_numpy(tab.heading), torch.from_numpy(tab.heading_valid)
+    w_tr_t = torch.from_numpy(tab.walking)
+    model = nn.ModuleList(heads)
 
     def loss_fn(idx: np.ndarray, _rng: np.random.Generator) -> torch.Tensor:
         batch = g_tr.batch(idx)
@@ -206,14 +264,20 @@ def train_gcn(bank: ModelBank, train: Sequence[EpisodeTensors], val: Sequence[Ep
         if cfg.gcn_aux_recon_weight > 0:
             loss = loss + cfg.gcn_aux_recon_weight * F.mse_loss(recon(emb),
                                                                 batch.x[batch.center])
+        if motion is not None:
+            out, m = motion(emb), v_tr_t[idx].float()
+            sq = ((out[:, :2] - d_tr_t[idx]) ** 2).sum(-1)
+            loss = loss + cfg.gcn_aux_motion_weight * (sq * m).sum() / m.sum().clamp(min=1)
+            loss = loss + cfg.gcn_aux_motion_weight * F.binary_cross_entropy_with_logits(
+                out[:, 2], w_tr_t[idx])
         return loss
 
     def val_fn() -> float:
         _, logits = embed_packed(bank.gcn, bank.gnn_head, g_va)
         return float(np.mean(logits.argmax(-1) == y_va)) if len(y_va) else 0.0
 
-    log.info("stage 1: GCN on %d graphs (%d val)", len(y_tr), len(y_va))
-    return fit(model, len(y_tr), loss_fn, val_fn,
+    log.info("stage 1: GCN on %d graphs (%d val)", len(tab.labels), len(y_va))
+    return fit(model, len(tab.labels), loss_fn, val_fn,
                cfg.fit_config(cfg.gcn_epochs, cfg.gcn_batch_graphs, "gcn",
                               STAGE_SHARES["gcn"]), rng)
 

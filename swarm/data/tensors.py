@@ -26,7 +26,9 @@ class EpisodeTensors:
     graphs: PackedGraphs of every seen (r, t, h), graph_index (R, T, H) int64 into it (-1 where
     the robot did not see the human); seen (R, T, H) bool; kp (R, T, H, 34) float32;
     human_feat (R, T, H, F) float32 the human node's features; head_xy (R, T, H, 2) float64
-    world head fix (NaN unseen); vis (R, T) float32; label (T, H) int64; stations (4, 2).
+    world head fix (NaN unseen); vis (R, T) float32; label (T, H) int64; truth_pos (T, H, 2)
+    float32 metres and truth_walking (T, H) bool, the simulator's ground truth (training
+    targets only); stations (4, 2).
     """
 
     robots: list[str]
@@ -40,6 +42,7 @@ class EpisodeTensors:
     vis: np.ndarray
     label: np.ndarray
     truth_pos: np.ndarray
+    truth_walking: np.ndarray
     stations: np.ndarray
     fps: float
     scenario: int
@@ -90,5 +93,6 @@ def tensorize(ep: Episode, extractor: NodeFeatureExtractor | None = None,
         robots=ep.robots, humans=humans, graphs=packed, graph_index=gi, seen=gi >= 0, kp=kp,
         human_feat=feat, head_xy=head, vis=ep.visibility.astype(np.float32),
         label=ep.truth_label.astype(np.int64), truth_pos=ep.truth_pos.astype(np.float32),
+        truth_walking=ep.truth_walking.astype(bool),
         stations=episode_stations(ep), fps=ep.fps, scenario=int(ep.meta.get("scenario", 0)),
     )
