@@ -6,7 +6,7 @@ import torch
 
 from swarm.evaluate import METRICS, evaluate, predict_episode
 from swarm.peer_sampling import sample_peer_mask
-from swarm.train import TrainConfig, train_bank
+from swarm.train import MIN_MOTION_M, TrainConfig, motion_targets, train_bank
 from tests.swarm.conftest import TINY
 
 
@@ -32,6 +32,36 @@ def test_training_is_reproducible(episodes):
     tiny = np.finfo(np.float32).smallest_subnormal
     assert np.float32(tiny) * np.float32(1.0) > 0
     assert float(torch.tensor([tiny]) * 1.0) > 0
+
+
+def test_motion_targets_point_along_the_walk_and_only_while_walking():
+    # One human: 4 frames east at 0.1 m per frame, then 2 frames north, then standing.
+    steps = [(0, 0), (0.1, 0), (0.2, 0), (0.3, 0), (0.3, 0.1), (0.3, 0.2), (0.3, 0.2),
+             (0.3, 0.2)]
+    pos = np.array(steps, np.float32)[:, None, :]
+    walking = np.array([True] * 6 + [True, False])[:, None]
+    d, valid = motion_targets(pos, walking)
+    assert d.shape == (8, 1, 2) and valid.shape == (8, 1)
+    np.testing.assert_allclose(d[:3, 0], [[1, 0]] * 3, atol=1e-6)  # frame 0 copies frame 1
+    np.testing.assert_allclose(d[4, 0], [0, 1], atol=1e-6)
+    np.testing.assert_allclose(d[3, 0], np.array([0.1, 0.1]) / np.hypot(0.1, 0.1), atol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(d[valid], axis=-1), 1.0, atol=1e-6)
+    # Frame 6 is flagged walking but moves 0.0 m over its neighbours (< MIN_MOTION_M): no
+    # target; frame 7 dwells.
+    assert valid[:6, 0].all() and not valid[6:, 0].any()
+    assert MIN_MOTION_M > 0
+
+
+def test_motion_targets_shape_the_gcn_and_negative_weights_are_rejected(episodes):
+    def gcn(weight: float) -> dict[str, torch.Tensor]:
+        cfg = TrainConfig(seed=2, gcn_epochs=1, gru_epochs=1, cnn_epochs=1,
+                          max_steps_per_epoch=2, gcn_aux_motion_weight=weight, progress=False)
+        return train_bank(episodes["train"][:2], episodes["val"], TINY, cfg).gcn.state_dict()
+
+    with_motion, without = gcn(1.0), gcn(0.0)
+    assert any(not torch.equal(with_motion[k], without[k]) for k in with_motion)
+    with pytest.raises(ValueError):
+        TrainConfig(gcn_aux_motion_weight=-1.0)
 
 
 def test_peer_mask_has_exactly_n_minus_1_peers_at_t():
