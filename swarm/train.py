@@ -245,15 +245,15 @@ def train_gcn(bank: ModelBank, train: Sequence[EpisodeTensors], val: Sequence[Ep
     dim = bank.config.embed_dim
     aux = nn.Linear(dim, 2)
     recon = nn.Linear(dim, bank.config.feat_dim)
-    heads = [bank.gcn, bank.gnn_head, aux, recon]
+    modules = [bank.gcn, bank.gnn_head, aux, recon]
     motion = None
     if cfg.gcn_aux_motion_weight > 0:
         motion = nn.Linear(dim, 3)  # walking direction (2) and walking logit (1)
-        heads.append(motion)
+        modules.append(motion)
     y_tr_t, p_tr_t = torch.from_numpy(tab.labels), torch.from_numpy(tab.pos)
     d_tr_t, v_tr_t = torch.from_numpy(tab.heading), torch.from_numpy(tab.heading_valid)
     w_tr_t = torch.from_numpy(tab.walking)
-    model = nn.ModuleList(heads)
+    model = nn.ModuleList(modules)
 
     def loss_fn(idx: np.ndarray, _rng: np.random.Generator) -> torch.Tensor:
         batch = g_tr.batch(idx)
