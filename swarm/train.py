@@ -206,7 +206,7 @@ class GraphTable:
     """Every seen graph of a split with its stage-1 targets, G graphs in graph order.
 
     labels (G,) int64; pos (G, 2) true floor position / WORLD_SCALE_M; heading (G, 2) walking
-    direction, heading_valid (G,) bool; walking (G,) float32 0/1.
+    direction, heading_valid (G,) float32 0/1 where it is defined; walking (G,) float32 0/1.
     """
 
     graphs: PackedGraphs
@@ -222,13 +222,13 @@ def _graph_table(tensors: Sequence[EpisodeTensors]) -> GraphTable:
     for et in tensors:
         r, t, h = np.nonzero(et.seen)
         order = np.argsort(et.graph_index[r, t, h])
-        r, t, h = r[order], t[order], h[order]
+        t, h = t[order], h[order]
         d, v = motion_targets(et.truth_pos, et.truth_walking)
         packs.append(et.graphs)
         labels.append(et.label[t, h])
         pos.append(et.truth_pos[t, h] / WORLD_SCALE_M)
         heading.append(d[t, h])
-        valid.append(v[t, h])
+        valid.append(v[t, h].astype(np.float32))
         walking.append(et.truth_walking[t, h].astype(np.float32))
     c = np.concatenate
     return GraphTable(PackedGraphs.concat(packs), c(labels).astype(np.int64),
@@ -265,7 +265,7 @@ def train_gcn(bank: ModelBank, train: Sequence[EpisodeTensors], val: Sequence[Ep
             loss = loss + cfg.gcn_aux_recon_weight * F.mse_loss(recon(emb),
                                                                 batch.x[batch.center])
         if motion is not None:
-            out, m = motion(emb), v_tr_t[idx].float()
+            out, m = motion(emb), v_tr_t[idx]
             sq = ((out[:, :2] - d_tr_t[idx]) ** 2).sum(-1)
             loss = loss + cfg.gcn_aux_motion_weight * (sq * m).sum() / m.sum().clamp(min=1)
             loss = loss + cfg.gcn_aux_motion_weight * F.binary_cross_entropy_with_logits(
