@@ -30,7 +30,7 @@ bench: $(STAMP)
 	$(BIN)/swarm bench
 
 weights: $(STAMP)
-	$(BIN)/swarm train --threads 1 --out swarm/weights/default.pt
+	$(BIN)/swarm train --threads 2 --out swarm/weights/default.pt
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache
