@@ -22,6 +22,11 @@ The accuracy with every block is what a model with this window could reach if pe
 perfect, on this layout and scenario, with this much training data; the gap to the bank's
 collective model is what perception costs. A learned model, so the figure grows with the
 training episodes: run several sizes (``train_episodes``) to see how far data alone goes.
+
+A learned model also varies with its initial weights and batch order: on 40 episodes one GRU
+scored up to 3.3 points above another of the same data (docs/studies.md). ``repeats`` trains each
+(feature set, size) that many times, from seeds derived per repeat, and reports the mean with
+the smallest and largest; the first repeat's seed is the one a single run uses.
 """
 
 from __future__ import annotations
@@ -78,13 +83,16 @@ class CeilingConfig:
     lr: float = 3e-3
     # Same cap per epoch as the bank's training (swarm.train.TrainConfig).
     max_steps_per_epoch: int = 200
+    # GRUs per (feature set, size), each from its own initial weights and batch order; the
+    # reported accuracy is their mean, because a single small-data run is a draw, not a ceiling.
+    repeats: int = 1
     progress: bool = False
 
     def __post_init__(self) -> None:
         if not self.train_episodes or min(self.train_episodes) < 2:
             raise ValueError("train_episodes: sizes of at least 2 episodes")
-        if self.test_episodes < 1 or self.seconds <= 0 or self.humans < 1:
-            raise ValueError("test_episodes, seconds and humans must be positive")
+        if self.test_episodes < 1 or self.seconds <= 0 or self.humans < 1 or self.repeats < 1:
+            raise ValueError("test_episodes, seconds, humans and repeats must be positive")
         if self.train_seed == self.test_seed:
             raise ValueError("training and test episodes must come from different seeds")
         unknown = {b for fs in self.feature_sets for b in fs} - set(BLOCKS)
@@ -180,8 +188,18 @@ def train_and_score(train: Sequence[Track], val: Sequence[Track], test: Sequence
             "epochs": report.epochs, "train_windows": len(ytr), "test_windows": len(yte)}
 
 
+def repeat_seed(train_seed: int, size: int, feature_set: int, repeat: int) -> int:
+    """The torch and batch-order seed of one GRU; repeat 0 keeps the single-run seed."""
+    key = [train_seed, size, feature_set] + ([repeat] if repeat else [])
+    return int(np.random.SeedSequence(key).generate_state(1)[0])
+
+
 def run_ceiling(cfg: CeilingConfig) -> list[dict[str, object]]:
-    """Rows of (feature set, training episodes, test accuracy), feature sets x sizes."""
+    """Rows of (feature set, training episodes, test accuracy), feature sets x sizes.
+
+    ``accuracy`` is the mean over ``cfg.repeats`` GRUs, ``accuracies`` each one's, and
+    ``accuracy_min`` / ``accuracy_max`` their range.
+    """
     world = World(cfg.scenario, num_humans=cfg.humans)
     t0 = time.perf_counter()
     biggest = max(cfg.train_episodes)
@@ -196,10 +214,20 @@ def run_ceiling(cfg: CeilingConfig) -> list[dict[str, object]]:
         train = [t for ep in pool[:size - n_val] for t in ep]
         val = [t for ep in pool[size - n_val:size] for t in ep]
         for k, names in enumerate(cfg.feature_sets):
-            t1 = time.perf_counter()
-            seed = int(np.random.SeedSequence([cfg.train_seed, size, k]).generate_state(1)[0])
-            res = train_and_score(train, val, test, names, cfg, seed)
-            log.info("ceiling %s, %d episodes: %.4f (%.0f s)", "+".join(names), size,
-                     res["accuracy"], time.perf_counter() - t1)
-            rows.append({"features": "+".join(names), "train_episodes": size, **res})
+            runs = []
+            for rep in range(cfg.repeats):
+                t1 = time.perf_counter()
+                res = train_and_score(train, val, test, names, cfg,
+                                      repeat_seed(cfg.train_seed, size, k, rep))
+                log.info("ceiling %s, %d episodes, repeat %d: %.4f (%.0f s)", "+".join(names),
+                         size, rep, res["accuracy"], time.perf_counter() - t1)
+                runs.append(res)
+            accs = [float(r["accuracy"]) for r in runs]
+            rows.append({"features": "+".join(names), "train_episodes": size,
+                         "accuracy": float(np.mean(accs)), "accuracies": accs,
+                         "accuracy_min": min(accs), "accuracy_max": max(accs),
+                         "val_accuracy": float(np.mean([r["val_accuracy"] for r in runs])),
+                         "epochs": [r["epochs"] for r in runs],
+                         "train_windows": runs[0]["train_windows"],
+                         "test_windows": runs[0]["test_windows"]})
     return rows

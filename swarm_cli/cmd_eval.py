@@ -82,6 +82,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="seed of the training data (the walks of `swarm train --seed`)")
     q.add_argument("--window-s", type=float, default=2.0)
     q.add_argument("--frames", type=int, default=10)
+    q.add_argument("--repeats", type=int, default=1, metavar="K",
+                   help="GRUs per cell from different initial weights: the mean (min-max)")
     q.add_argument("--json", type=Path, default=None, metavar="PATH")
     q.add_argument("--threads", type=int, default=1, help="torch threads")
     q.set_defaults(func=run_ceiling)
@@ -224,27 +226,37 @@ def run_ceiling(args: argparse.Namespace) -> int:
                             test_episodes=args.episodes,
                             train_seed=derived_seed(args.train_seed, args.scenario, "train"),
                             test_seed=derived_seed(args.seed, args.scenario, "eval"),
-                            window=WindowConfig(args.window_s, args.frames))
+                            window=WindowConfig(args.window_s, args.frames),
+                            repeats=args.repeats)
     except ValueError as exc:
         print(f"swarm eval ceiling: {exc}", file=sys.stderr)
         return 2
     torch.set_num_threads(args.threads)
     rows = ceiling(cfg)
     sizes = sorted(set(args.train_episodes))
+    runs = "" if args.repeats == 1 else f", mean (min-max) of {args.repeats} GRUs"
     print(f"Scenario {args.scenario}: a GRU on the worker's true state, window "
           f"{args.window_s:g} s / {args.frames} frames, accuracy % at frame t on "
-          f"{args.episodes} test episodes (seed {args.seed}), by training episodes")
+          f"{args.episodes} test episodes (seed {args.seed}), by training episodes{runs}")
     print("| True state seen | " + " | ".join(f"{n} episodes" for n in sizes) + " |")
     print("|---" * (len(sizes) + 1) + "|")
     for names in dict.fromkeys(r["features"] for r in rows):
-        cells = [_pct(next(r["accuracy"] for r in rows
-                           if r["features"] == names and r["train_episodes"] == n))
+        cells = [_ceiling_cell(next(r for r in rows
+                                    if r["features"] == names and r["train_episodes"] == n))
                  for n in sizes]
         print(f"| {names} | " + " | ".join(cells) + " |")
     _write(args, {"rows": rows, "scenario": args.scenario, "seed": args.seed,
                   "episodes": args.episodes, "train_seed": args.train_seed,
-                  "window_s": args.window_s, "frames": args.frames})
+                  "window_s": args.window_s, "frames": args.frames,
+                  "repeats": args.repeats})
     return 0
+
+
+def _ceiling_cell(row: dict[str, Any]) -> str:
+    if len(row["accuracies"]) == 1:
+        return _pct(row["accuracy"])
+    return (f"{_pct(row['accuracy'])} ({_pct(row['accuracy_min'])}-"
+            f"{_pct(row['accuracy_max'])})")
 
 
 def run_detection(args: argparse.Namespace) -> int:

@@ -1,7 +1,17 @@
+import re
+
 import numpy as np
 import pytest
 
-from sim_bridge.ceiling import POSTURES, CeilingConfig, Track, record_tracks, run_ceiling, windows
+from sim_bridge.ceiling import (
+    POSTURES,
+    CeilingConfig,
+    Track,
+    record_tracks,
+    repeat_seed,
+    run_ceiling,
+    windows,
+)
 from sim_bridge.episodes import episode_seeds
 from sim_bridge.world import World
 from swarm.window import WindowConfig
@@ -36,6 +46,28 @@ def test_config_rejects_shared_seeds_and_empty_sizes():
         CeilingConfig(train_episodes=())
     with pytest.raises(ValueError):
         CeilingConfig(feature_sets=(("position", "gaze"),))
+    with pytest.raises(ValueError):
+        CeilingConfig(repeats=0)
+
+
+def test_repeat_seeds_differ_and_the_first_is_the_single_run_seed():
+    single = int(np.random.SeedSequence([0, 40, 3]).generate_state(1)[0])
+    seeds = [repeat_seed(0, 40, 3, r) for r in range(4)]
+    assert seeds[0] == single
+    assert len(set(seeds)) == 4
+
+
+def test_repeats_report_the_mean_and_range_of_differently_initialised_grus():
+    cfg = CeilingConfig(scenario=1, seconds=10.0, train_episodes=(3,), test_episodes=1,
+                        epochs=1, max_steps_per_epoch=2, repeats=3,
+                        feature_sets=(("position",),))
+    (row,) = run_ceiling(cfg)
+    accs = row["accuracies"]
+    assert len(accs) == 3 and len(row["epochs"]) == 3
+    assert row["accuracy"] == pytest.approx(np.mean(accs))
+    assert row["accuracy_min"] == min(accs) and row["accuracy_max"] == max(accs)
+    # Different initial weights give different models: some repeat scores differently.
+    assert len(set(accs)) > 1, accs
 
 
 def test_a_tiny_ceiling_learns_more_than_the_commonest_label():
@@ -65,3 +97,15 @@ def test_eval_ceiling_prints_one_row_per_feature_set_and_writes_json(tmp_path, c
     rows = json.loads(out.read_text())["rows"]
     assert [r["train_episodes"] for r in rows] == [3] * 4
     assert all(0.0 <= r["accuracy"] <= 1.0 for r in rows)
+
+
+def test_eval_ceiling_with_repeats_prints_mean_and_range(capsys):
+    from swarm_cli.main import main
+
+    assert main(["eval", "ceiling", "--scenario", "1", "--episodes", "1", "--train-episodes",
+                 "2", "--repeats", "2"]) == 0
+    table = capsys.readouterr().out
+    assert "mean (min-max) of 2 GRUs" in table
+    row = next(line for line in table.splitlines() if line.startswith("| position |"))
+    assert re.fullmatch(r"\| position \| \d+\.\d \(\d+\.\d-\d+\.\d\) \|", row), row
+    assert main(["eval", "ceiling", "--repeats", "0"]) == 2
