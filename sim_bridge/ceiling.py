@@ -160,11 +160,21 @@ def windows(tracks: Sequence[Track], names: Sequence[str], window: WindowConfig
 
 
 def train_and_score(train: Sequence[Track], val: Sequence[Track], test: Sequence[Track],
-                    names: Sequence[str], cfg: CeilingConfig, seed: int) -> dict[str, float]:
-    """Train one GRU on ``names`` of ``train`` (early stopping on ``val``); frame-t accuracy."""
-    xtr, ytr = windows(train, names, cfg.window)
-    xva, yva = windows(val, names, cfg.window)
-    xte, yte = windows(test, names, cfg.window)
+                    names: Sequence[str], cfg: CeilingConfig, seeds: Sequence[int]
+                    ) -> list[dict[str, float]]:
+    """One GRU per seed on ``names`` of ``train`` (early stopping on ``val``); frame-t accuracy
+    of each on ``test``. The windows are built once for all of them."""
+    splits = [windows(tracks, names, cfg.window) for tracks in (train, val, test)]
+    return [_fit_gru(*splits, desc="+".join(names), cfg=cfg, seed=seed) for seed in seeds]
+
+
+Split = tuple[torch.Tensor, torch.Tensor]
+
+
+def _fit_gru(train: Split, val: Split, test: Split, desc: str, cfg: CeilingConfig,
+             seed: int) -> dict[str, float]:
+    t0 = time.perf_counter()
+    (xtr, ytr), (xte, yte) = train, test
     torch.manual_seed(seed)
     model = WindowGRU(xtr.shape[-1], cfg.hidden_dim, horizon_frames=0)
 
@@ -181,11 +191,12 @@ def train_and_score(train: Sequence[Track], val: Sequence[Track], test: Sequence
     fit_cfg = FitConfig(epochs=cfg.epochs, batch_size=cfg.batch_windows, lr=cfg.lr,
                         patience_epochs=cfg.patience_epochs,
                         max_steps_per_epoch=cfg.max_steps_per_epoch, progress=cfg.progress,
-                        desc="+".join(names))
-    report = fit(model, len(ytr), loss_fn, lambda: accuracy(xva, yva), fit_cfg,
+                        desc=desc)
+    report = fit(model, len(ytr), loss_fn, lambda: accuracy(*val), fit_cfg,
                  np.random.default_rng(seed))
     return {"accuracy": accuracy(xte, yte), "val_accuracy": report.best_score,
-            "epochs": report.epochs, "train_windows": len(ytr), "test_windows": len(yte)}
+            "epochs": report.epochs, "train_windows": len(ytr), "test_windows": len(yte),
+            "seconds": time.perf_counter() - t0}
 
 
 def repeat_seed(train_seed: int, size: int, feature_set: int, repeat: int) -> int:
@@ -214,14 +225,11 @@ def run_ceiling(cfg: CeilingConfig) -> list[dict[str, object]]:
         train = [t for ep in pool[:size - n_val] for t in ep]
         val = [t for ep in pool[size - n_val:size] for t in ep]
         for k, names in enumerate(cfg.feature_sets):
-            runs = []
-            for rep in range(cfg.repeats):
-                t1 = time.perf_counter()
-                res = train_and_score(train, val, test, names, cfg,
-                                      repeat_seed(cfg.train_seed, size, k, rep))
+            seeds = [repeat_seed(cfg.train_seed, size, k, rep) for rep in range(cfg.repeats)]
+            runs = train_and_score(train, val, test, names, cfg, seeds)
+            for rep, res in enumerate(runs):
                 log.info("ceiling %s, %d episodes, repeat %d: %.4f (%.0f s)", "+".join(names),
-                         size, rep, res["accuracy"], time.perf_counter() - t1)
-                runs.append(res)
+                         size, rep, res["accuracy"], res["seconds"])
             accs = [float(r["accuracy"]) for r in runs]
             rows.append({"features": "+".join(names), "train_episodes": size,
                          "accuracy": float(np.mean(accs)), "accuracies": accs,
