@@ -144,8 +144,11 @@ def record_tracks(world: World, seed: int, seconds: float) -> list[Track]:
                   np.asarray(lab, dtype=np.int64)) for rs, lab in zip(rows, labels, strict=True)]
 
 
-def windows(tracks: Sequence[Track], names: Sequence[str], window: WindowConfig
-            ) -> tuple[torch.Tensor, torch.Tensor]:
+# (N, F, D) window inputs and (N,) labels of one split.
+Split = tuple[torch.Tensor, torch.Tensor]
+
+
+def windows(tracks: Sequence[Track], names: Sequence[str], window: WindowConfig) -> Split:
     """One window per frame of every track: (N, F, D) inputs (zeros before the start), (N,)."""
     xs, ys = [], []
     off = window.offsets
@@ -167,8 +170,6 @@ def train_and_score(train: Sequence[Track], val: Sequence[Track], test: Sequence
     splits = [windows(tracks, names, cfg.window) for tracks in (train, val, test)]
     return [_fit_gru(*splits, desc="+".join(names), cfg=cfg, seed=seed) for seed in seeds]
 
-
-Split = tuple[torch.Tensor, torch.Tensor]
 
 
 def _fit_gru(train: Split, val: Split, test: Split, desc: str, cfg: CeilingConfig,
@@ -208,8 +209,8 @@ def repeat_seed(train_seed: int, size: int, feature_set: int, repeat: int) -> in
 def run_ceiling(cfg: CeilingConfig) -> list[dict[str, object]]:
     """Rows of (feature set, training episodes, test accuracy), feature sets x sizes.
 
-    ``accuracy`` is the mean over ``cfg.repeats`` GRUs, ``accuracies`` each one's, and
-    ``accuracy_min`` / ``accuracy_max`` their range.
+    ``accuracy`` is the mean over ``cfg.repeats`` GRUs, ``accuracies`` each one's,
+    ``accuracy_min`` / ``accuracy_max`` their range and ``epochs`` each one's epoch count.
     """
     world = World(cfg.scenario, num_humans=cfg.humans)
     t0 = time.perf_counter()
