@@ -128,3 +128,40 @@ def synthetic_observations(count: int = 32, objects: int = 9, seed: int = 0
             colors=rng.uniform(0, 1, (m, 3)).astype(np.float32), keypoints={1: kp},
             visibility=0.5))
     return out
+
+
+def tracking_compute(frames: list[list[FrameObservation]], repeats: int = 3
+                     ) -> dict[str, object]:
+    """Per-robot-frame cost of tracking and fleet ids, in microseconds.
+
+    ``frames[k]`` holds every robot's anonymous observation of frame k. The sequence is
+    replayed ``repeats`` times, each from fresh state, as the peers would run it: every robot
+    processes its frame (floor placement, tracker, fleet ids), then every report reaches every
+    other robot for its next frame. Each robot-frame's ``process`` + ``receive`` is one sample.
+    """
+    from swarm.tracking import RobotIdentity
+
+    if not frames or not frames[0]:
+        raise ValueError("tracking_compute needs frames with at least one robot")
+    samples: list[float] = []
+    persons: list[int] = []
+    for _ in range(repeats):
+        ident = {o.robot: RobotIdentity(o.robot) for o in frames[0]}
+        for obs_k in frames:
+            reports = []
+            out = []
+            for o in obs_k:
+                t0 = time.perf_counter()
+                idf = ident[o.robot].process(o)
+                out.append(time.perf_counter() - t0)
+                reports.extend(idf.reports)
+                persons.append(len(idf.rows))
+            for i, o in enumerate(obs_k):
+                t0 = time.perf_counter()
+                ident[o.robot].receive(reports)
+                out[i] += time.perf_counter() - t0
+            samples.extend(out)
+    res: dict[str, object] = percentiles_us(samples)
+    res["robots"] = len(frames[0])
+    res["persons_per_frame"] = float(np.mean(persons))
+    return res

@@ -200,6 +200,23 @@ class RobotPerception:
             if not slots:
                 del self._history[h]
 
+    def rename(self, old: int, new: int) -> None:
+        """The fleet merged human ``old`` into ``new``: its window history carries on as
+        ``new`` (own features from ``old`` where ``new`` has none, peers' means kept)."""
+        src = self._history.pop(old, None)
+        if not src:
+            return
+        dst = self._history.setdefault(new, {})
+        for f, s in src.items():
+            d = dst.get(f)
+            if d is None:
+                dst[f] = s
+                continue
+            if d.embedding is None and s.embedding is not None:
+                d.embedding, d.keypoints, d.visibility = s.embedding, s.keypoints, s.visibility
+            if d.peer_mean is None:
+                d.peer_mean = s.peer_mean
+
     def reset(self) -> None:
         self._history.clear()
         self._latest = -1

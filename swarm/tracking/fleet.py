@@ -1,0 +1,350 @@
+r"""Fleet-wide worker ids without a leader (docs/association.md).
+
+Every robot runs a :class:`FleetIds` over its own tracks and the :class:`TrackReport` s the
+others share (one per tracked worker per frame: fleet id, the frame the id was minted, world
+position and velocity, position uncertainty, appearance). The same deterministic rules run on
+every robot, on the reports of frames before the current one, so robots that received the same
+reports name the same worker alike:
+
+1. **Keep.** A track that has a fleet id keeps it from frame to frame.
+2. **Adopt.** A new track takes the id whose latest report predicts it best (Mahalanobis
+   distance of the position, grown by how old the report is, plus the appearance distance;
+   both gated; Hungarian over all new tracks at once). Candidates are the ids that no other
+   own track holds: the other robots' tracks, and this robot's own ids of tracks that ended
+   (a worker coming back into view, or back into the hall).
+3. **Mint.** A new track that matches nothing gets a new id, a hash of (robot, frame, track)
+   into 0..2^31-1, born at this frame.
+4. **Let go.** One id on two workers (a robot adopted it for a worker walking close to the
+   one it named, or two tracks swapped where same-dressed workers met): when another robot's
+   fresh report of our id X does not fit our track for ``conflict_frames`` frames running,
+   the robot that has carried X for the shorter time (later ``since``; the larger robot id on
+   a tie) gives X up and re-runs step 2 for that track, X excluded for a while.
+5. **Merge.** Two robots that first see a worker in the same frame mint two ids for one
+   worker. When another robot's fresh report of id Y sits on our track of id X for
+   ``merge_frames`` frames running, Y is older than X (born earlier; the smaller id on a tie),
+   no other own track holds Y, and that robot does not report X as well in the same frame
+   (then they are two workers), the track switches to Y. The holder of the older id never
+   moves, so the two converge on it.
+
+The id survives the robot that minted it: it is just a number that every robot holding a
+track of that worker keeps reporting.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import zlib
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from swarm.tracking.tracker import CHI2_2DOF_999, Track, gaussian_cost
+
+log = logging.getLogger(__name__)
+
+MAX_FLEET_ID = 2**31 - 1
+_FORBIDDEN = 1e6
+
+
+@dataclass(frozen=True)
+class TrackReport:
+    """One robot's track of one worker in one frame (the per-human part of ``seen``).
+
+    xy, vel (2,) world frame (m, m/s); std_m position std (m); app (3,) mean RGB; born: the
+    frame at which the fleet id ``human`` was minted; since: the frame from which the
+    reporting robot's track has carried that id.
+    """
+
+    robot: str
+    frame: int
+    human: int
+    born: int
+    xy: np.ndarray
+    vel: np.ndarray
+    std_m: float
+    app: np.ndarray
+    since: int = 0
+
+
+@dataclass
+class FleetConfig:
+    dt_s: float = 0.1
+    # Velocity is extrapolated this long; beyond it a report only says "was here".
+    extrapolate_s: float = 1.0
+    # Growth of a report's position uncertainty with its age (m/s): short-term wander while
+    # the velocity holds, then free walking for older reports.
+    wander_mps: float = 0.5
+    walk_mps: float = 1.3
+    # This robot's localisation uncertainty (what its localiser claims): it shifts all of its
+    # detections alike, so it adds to every position it shares or compares with another's.
+    pose_std_m: float = 0.10
+    pose_std_deg: float = 2.0
+    # Ids without any report this long are forgotten (a worker who left the hall for longer).
+    memory_s: float = 60.0
+    gate_chi2: float = CHI2_2DOF_999
+    app_sigma: float = 0.1
+    app_gate: float = 0.35
+    # Merging two ids needs this many consecutive frames of agreement, from reports at most
+    # merge_age_frames old, closer than merge_dist_m.
+    merge_frames: int = 3
+    merge_age_frames: int = 2
+    merge_dist_m: float = 1.0
+    # Letting go of an id on which another robot disagrees: frames of disagreement needed,
+    # and how long the id stays out of that track's reach afterwards.
+    conflict_frames: int = 2
+    cooldown_frames: int = 20
+
+    def __post_init__(self) -> None:
+        if self.dt_s <= 0 or self.memory_s <= 0 or self.merge_frames < 1:
+            raise ValueError("dt_s and memory_s must be positive, merge_frames >= 1")
+
+
+@dataclass
+class _Entry:
+    born: int
+    reports: dict[str, TrackReport]
+
+    def latest(self, exclude: str | None = None) -> TrackReport | None:
+        best = None
+        for r, rep in self.reports.items():
+            if r == exclude:
+                continue
+            if best is None or (rep.frame, -rep.std_m) > (best.frame, -best.std_m):
+                best = rep
+        return best
+
+
+def mint_id(robot: str, frame: int, track: int, salt: int = 0) -> int:
+    """A fleet id for a new worker track: a hash into 0..2^31-1 (decimal key chunk)."""
+    return zlib.crc32(f"{robot}/{frame}/{track}/{salt}".encode()) & MAX_FLEET_ID
+
+
+class FleetIds:
+    """One robot's view of the fleet-wide ids (see the module docstring)."""
+
+    def __init__(self, robot: str, config: FleetConfig | None = None) -> None:
+        self.robot = robot
+        self.cfg = config or FleetConfig()
+        self.held: dict[int, int] = {}  # own track id -> fleet id
+        self.since: dict[int, int] = {}  # own track id -> frame it took its fleet id
+        self._cooldown: dict[tuple[int, int], int] = {}  # (track, id) -> frame it may return
+        self._conflict_runs: dict[tuple[int, str], int] = {}
+        self.entries: dict[int, _Entry] = {}
+        self._pending: list[TrackReport] = []
+        self._merge_runs: dict[tuple[int, int], int] = {}
+        self.minted = 0
+        self.adopted = 0
+        self.merged = 0
+        self.released = 0
+
+    def reset(self) -> None:
+        self.held.clear()
+        self.since.clear()
+        self._cooldown.clear()
+        self._conflict_runs.clear()
+        self.entries.clear()
+        self._pending.clear()
+        self._merge_runs.clear()
+
+    # -- reports in --------------------------------------------------------------------------
+
+    def receive(self, reports: Iterable[TrackReport]) -> None:
+        """Other robots' reports; used from the first own frame after theirs."""
+        self._pending.extend(r for r in reports if r.robot != self.robot)
+
+    def _apply_pending(self, frame: int) -> None:
+        keep = []
+        for rep in self._pending:
+            if rep.frame >= frame:
+                keep.append(rep)
+                continue
+            self._store(rep)
+        self._pending = keep
+
+    def _store(self, rep: TrackReport) -> None:
+        e = self.entries.get(rep.human)
+        if e is None:
+            e = self.entries[rep.human] = _Entry(rep.born, {})
+        # The oldest birth anyone reports wins: ids are names, the birth ranks them.
+        e.born = min(e.born, rep.born)
+        old = e.reports.get(rep.robot)
+        if old is None or rep.frame >= old.frame:
+            e.reports[rep.robot] = rep
+
+    def _forget(self, frame: int) -> None:
+        horizon = round(self.cfg.memory_s / self.cfg.dt_s)
+        for h in [h for h, e in self.entries.items()
+                  if max(r.frame for r in e.reports.values()) < frame - horizon]:
+            del self.entries[h]
+
+    # -- ids out -----------------------------------------------------------------------------
+
+    def assign(self, frame: int, matched: Sequence[Track], alive: Iterable[Track]
+               ) -> tuple[list[int], dict[int, int], list[TrackReport]]:
+        """Fleet ids of this frame's ``matched`` tracks (same order).
+
+        ``alive``: every live own track (coasting ones too). Returns the ids, the renames
+        {old: new} this frame made (merges), and this robot's reports to share.
+        """
+        self._apply_pending(frame)
+        self._forget(frame)
+        alive_ids = {t.id for t in alive}
+        self.held = {k: v for k, v in self.held.items() if k in alive_ids}
+        self.since = {k: v for k, v in self.since.items() if k in self.held}
+        self._cooldown = {k: f for k, f in self._cooldown.items() if f > frame}
+        released = self._release_conflicts(frame, matched)
+        renames = self._merge(frame, matched)
+        new = [t for t in matched if t.id not in self.held]
+        if new:
+            self._adopt_or_mint(frame, new)
+        for tid, x in released.items():
+            if tid in self.held:
+                renames[x] = self.held[tid]
+        ids = [self.held[t.id] for t in matched]
+        reports = []
+        for t, h in zip(matched, ids, strict=True):
+            rep = TrackReport(self.robot, frame, h, self.entries[h].born if h in self.entries
+                              else frame, t.xy.copy(), t.vel.copy(), self._shared_std(t),
+                              t.app.copy(), self.since.get(t.id, frame))
+            self._store(rep)
+            reports.append(rep)
+        return ids, renames, reports
+
+    def _merge(self, frame: int, matched: Sequence[Track]) -> dict[int, int]:
+        cfg = self.cfg
+        renames: dict[int, int] = {}
+        runs: dict[tuple[int, int], int] = {}
+        held_now = set(self.held.values())
+        for t in matched:
+            x = self.held.get(t.id)
+            if x is None:
+                continue
+            ex = self.entries.get(x)
+            bx = ex.born if ex is not None else frame
+            for y, ey in self.entries.items():
+                if y == x or y in held_now or (ey.born, y) >= (bx, x):
+                    continue
+                ok = False
+                for r, rep in ey.reports.items():
+                    if r == self.robot or rep.frame < frame - cfg.merge_age_frames:
+                        continue
+                    # That robot also reports x in the same frame: two workers, not one.
+                    rx = ex.reports.get(r) if ex is not None else None
+                    if rx is not None and rx.frame == rep.frame:
+                        continue
+                    if self._fits(t, rep, frame) is not None and \
+                            np.hypot(*(self._predict(rep, frame)[0] - t.xy)) <= cfg.merge_dist_m:
+                        ok = True
+                        break
+                if ok:
+                    runs[(t.id, y)] = self._merge_runs.get((t.id, y), 0) + 1
+            best = [(ey_born, y) for (tid, y), n in runs.items()
+                    if tid == t.id and n >= cfg.merge_frames
+                    for ey_born in [self.entries[y].born]]
+            if best:
+                _, y = min(best)
+                renames[x] = y
+                self.held[t.id] = y
+                self.since[t.id] = frame
+                held_now.discard(x)
+                held_now.add(y)
+                self.merged += 1
+                log.debug("%s: track %d merges fleet id %d into %d at frame %d",
+                          self.robot, t.id, x, y, frame)
+        self._merge_runs = {k: n for k, n in runs.items() if k[1] not in renames.values()}
+        return renames
+
+    def _release_conflicts(self, frame: int, matched: Sequence[Track]) -> dict[int, int]:
+        """Give up ids that a robot with the longer claim reports elsewhere; {track: id}."""
+        cfg = self.cfg
+        runs: dict[tuple[int, str], int] = {}
+        released: dict[int, int] = {}
+        for t in matched:
+            x = self.held.get(t.id)
+            e = self.entries.get(x) if x is not None else None
+            if e is None:
+                continue
+            mine = (self.since.get(t.id, frame), self.robot)
+            for r, rep in e.reports.items():
+                if r == self.robot or rep.frame < frame - cfg.merge_age_frames:
+                    continue
+                if self._fits(t, rep, frame) is not None:
+                    continue
+                n = runs[(t.id, r)] = self._conflict_runs.get((t.id, r), 0) + 1
+                if n >= cfg.conflict_frames and mine > (rep.since, r):
+                    released[t.id] = x
+            if t.id in released:
+                del self.held[t.id]
+                self.since.pop(t.id, None)
+                self._cooldown[(t.id, x)] = frame + cfg.cooldown_frames
+                self.released += 1
+                log.debug("%s: track %d lets fleet id %d go at frame %d", self.robot, t.id, x,
+                          frame)
+        self._conflict_runs = {k: n for k, n in runs.items() if k[0] not in released}
+        return released
+
+    def _adopt_or_mint(self, frame: int, new: Sequence[Track]) -> None:
+        held_now = set(self.held.values())
+        cands = [(h, e) for h, e in self.entries.items() if h not in held_now]
+        cost = np.full((len(new), len(cands)), _FORBIDDEN)
+        for i, t in enumerate(new):
+            for j, (_, e) in enumerate(cands):
+                rep = e.latest()
+                if rep is None or rep.frame >= frame or (t.id, cands[j][0]) in self._cooldown:
+                    continue
+                c = self._fits(t, rep, frame)
+                if c is not None:
+                    cost[i, j] = c
+        taken: dict[int, int] = {}
+        if cands:
+            rows, cols = linear_sum_assignment(cost)
+            taken = {int(r): int(k) for r, k in zip(rows, cols, strict=True)
+                     if cost[r, k] < _FORBIDDEN}
+        for i, t in enumerate(new):
+            self.since[t.id] = frame
+            if i in taken:
+                self.held[t.id] = cands[taken[i]][0]
+                self.adopted += 1
+                continue
+            salt, h = 0, mint_id(self.robot, frame, t.id)
+            while h in self.entries:
+                salt += 1
+                h = mint_id(self.robot, frame, t.id, salt)
+            self.entries[h] = _Entry(frame, {})
+            self.held[t.id] = h
+            self.minted += 1
+
+    def _pose_var(self, t: Track) -> float:
+        """Variance (m^2, per axis) that this robot's pose error adds to track ``t``."""
+        rng = t.meas.range_m if t.meas is not None else 0.0
+        return self.cfg.pose_std_m ** 2 + (rng * math.radians(self.cfg.pose_std_deg)) ** 2
+
+    def _shared_std(self, t: Track) -> float:
+        """The position std a report of ``t`` carries: the track's own (its larger axis) and
+        this robot's localisation error."""
+        return math.sqrt(float(np.linalg.eigvalsh(t.P[:2, :2])[-1]) + self._pose_var(t))
+
+    def _predict(self, rep: TrackReport, frame: int) -> tuple[np.ndarray, float]:
+        """Where ``rep``'s worker is expected at ``frame``, and the variance (m^2, per axis)."""
+        cfg = self.cfg
+        dt = max(0.0, (frame - rep.frame) * cfg.dt_s)
+        short = min(dt, cfg.extrapolate_s)
+        xy = rep.xy + rep.vel * short
+        var = rep.std_m ** 2 + (cfg.wander_mps * short) ** 2 + \
+            (cfg.walk_mps * max(0.0, dt - cfg.extrapolate_s)) ** 2
+        return xy, var
+
+    def _fits(self, t: Track, rep: TrackReport, frame: int) -> float | None:
+        """Assignment cost of track ``t`` to report ``rep``'s worker, None outside the gates."""
+        cfg = self.cfg
+        da = math.dist(t.app, rep.app)
+        if da > cfg.app_gate:
+            return None
+        xy, var = self._predict(rep, frame)
+        d2, logdet = gaussian_cost(t.xy - xy, t.P[:2, :2] + (var + self._pose_var(t)) * np.eye(2))
+        if d2 > cfg.gate_chi2:
+            return None
+        return float(0.5 * d2 + 0.5 * logdet + 0.5 * (da / cfg.app_sigma) ** 2)

@@ -1,0 +1,70 @@
+"""One robot's identity pipeline: an anonymous frame in, the frame keyed by fleet ids out.
+
+The frame's person detections carry only the camera's own short-lived ids (``tracks``; the
+keypoints are keyed by them). :class:`RobotIdentity` places them on the floor, tracks them
+(:class:`~swarm.tracking.tracker.PersonTracker`), names the tracks fleet-wide
+(:class:`~swarm.tracking.fleet.FleetIds`) and returns a copy of the frame whose person
+``tracks`` and keypoint keys are those fleet ids, which is what the graph builder, the models
+and the peers' messages are keyed by.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from swarm.observation import FrameObservation
+from swarm.tracking.fleet import FleetConfig, FleetIds, TrackReport
+from swarm.tracking.measure import measure_persons
+from swarm.tracking.tracker import PersonTracker, TrackerConfig
+
+
+@dataclass
+class IdentifiedFrame:
+    """obs: the frame keyed by fleet ids; reports: this robot's track reports of the frame,
+    sorted by fleet id; renames: {old fleet id: new} merged this frame; rows: fleet id ->
+    detection row."""
+
+    obs: FrameObservation
+    reports: list[TrackReport]
+    renames: dict[int, int]
+    rows: dict[int, int]
+
+
+class RobotIdentity:
+    """Tracker and fleet ids of one robot (see the module docstring)."""
+
+    def __init__(self, robot: str, tracker: TrackerConfig | None = None,
+                 fleet: FleetConfig | None = None) -> None:
+        self.robot = robot
+        self.tracker = PersonTracker(tracker)
+        self.fleet = FleetIds(robot, fleet)
+
+    def reset(self) -> None:
+        self.tracker.reset()
+        self.fleet.reset()
+
+    def receive(self, reports: Iterable[TrackReport]) -> None:
+        """Other robots' track reports (any frame; each is used from the next own frame)."""
+        self.fleet.receive(reports)
+
+    def process(self, obs: FrameObservation) -> IdentifiedFrame:
+        if obs.robot != self.robot:
+            raise ValueError(f"frame of {obs.robot!r} given to {self.robot!r}")
+        meas = measure_persons(obs)
+        matched = self.tracker.update(obs.frame, meas)
+        ids, renames, reports = self.fleet.assign(obs.frame, matched, self.tracker.tracks)
+        tracks = obs.tracks.copy()
+        keypoints: dict[int, np.ndarray] = {}
+        rows: dict[int, int] = {}
+        for m, h in zip(meas, ids, strict=True):
+            tracks[m.row] = h
+            rows[h] = m.row
+            kp = obs.keypoints.get(m.local)
+            if kp is not None:
+                keypoints[h] = kp
+        order = np.argsort([r.human for r in reports], kind="stable")
+        return IdentifiedFrame(replace(obs, tracks=tracks, keypoints=keypoints),
+                               [reports[i] for i in order], renames, rows)

@@ -1,0 +1,84 @@
+r"""A frame's person detections as floor points in the world frame, with an uncertainty.
+
+Each person box is placed on the floor by its bottom-centre pixel (:mod:`swarm.geometry`)
+through the robot's *reported* pose, which carries localisation error. The placement error is
+elongated along the viewing ray: the range comes from the box's bottom row, the bearing from its
+column, and a pixel of the first moves a far worker much more than a pixel of the second. Both
+standard deviations grow linearly with range :math:`r`,
+
+.. math::
+    \sigma_\parallel(r) = a_\parallel + b_\parallel r, \qquad
+    \sigma_\perp(r) = a_\perp + b_\perp r .
+
+The robot's own localisation error shifts every detection of a frame alike (a bias, slowly
+varying): it does not enter here, where one robot compares its own detections, and is added
+where robots compare each other's (:mod:`swarm.tracking.fleet`).
+
+The appearance descriptor is the box's mean colour (RGB in [0, 1], the frame's ``colors``):
+what a detector node measures of the crop, and what tells workers in different clothes apart.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm.classes import ObjectClass
+from swarm.geometry import floor_from_boxes
+from swarm.observation import FrameObservation
+
+# Floor-placement error of a person box, along the viewing ray and across it. Along it the
+# range comes from the box's bottom row, a few pixels of which move a far worker by tens of
+# centimetres (and a box cut by the image's bottom edge falls back to its height); across it
+# only the column counts. Measured on the simulator's geometric detector without pose noise
+# (docs/association.md): range error std 0.21-0.47 m, cross-range 0.06-0.10 m from 0 to 16 m.
+RANGE_SIGMA0_M = 0.22
+RANGE_SIGMA_PER_M = 0.025
+CROSS_SIGMA0_M = 0.06
+CROSS_SIGMA_PER_M = 0.005
+
+
+@dataclass(frozen=True)
+class PersonMeasurement:
+    """One person detection of one frame.
+
+    row: index of the detection in the frame's arrays; local: the frame's own id of it (the
+    ``tracks`` value, keys the keypoints); xy (2,) world floor position (m); cov (2, 2) its
+    covariance in the world frame (m^2, elongated along the viewing ray); app (3,) mean RGB;
+    range_m: distance from the robot.
+    """
+
+    row: int
+    local: int
+    xy: np.ndarray
+    cov: np.ndarray
+    app: np.ndarray
+    range_m: float
+    conf: float
+
+
+def ray_covariance(range_m: float, ray_rad: float) -> np.ndarray:
+    """World-frame covariance (2, 2) of a floor point at ``range_m`` seen along ``ray_rad``."""
+    sr = RANGE_SIGMA0_M + RANGE_SIGMA_PER_M * range_m
+    sc = CROSS_SIGMA0_M + CROSS_SIGMA_PER_M * range_m
+    c, s = math.cos(ray_rad), math.sin(ray_rad)
+    return np.array([[sr * sr * c * c + sc * sc * s * s, (sr * sr - sc * sc) * c * s],
+                     [(sr * sr - sc * sc) * c * s, sr * sr * s * s + sc * sc * c * c]])
+
+
+def measure_persons(obs: FrameObservation) -> list[PersonMeasurement]:
+    """Every person detection of ``obs`` placed on the floor (row order)."""
+    rows = np.flatnonzero(obs.classes == ObjectClass.HUMAN)
+    if len(rows) == 0:
+        return []
+    fp = floor_from_boxes(obs.boxes_px[rows], obs.classes[rows], obs.camera, obs.pose)
+    xs, ys, rngs = fp.world_x_m.tolist(), fp.world_y_m.tolist(), fp.range_m.tolist()
+    rays = (fp.bearing_rad + float(obs.pose[2])).tolist()
+    colors = obs.colors[rows].astype(np.float64)
+    return [PersonMeasurement(row=int(r), local=int(obs.tracks[r]),
+                              xy=np.array([xs[i], ys[i]]),
+                              cov=ray_covariance(rngs[i], rays[i]), app=colors[i],
+                              range_m=rngs[i], conf=float(obs.confs[r]))
+            for i, r in enumerate(rows.tolist())]

@@ -1,0 +1,207 @@
+r"""One robot's multi-person tracker: a constant-velocity Kalman filter per track.
+
+State :math:`s = (x, y, v_x, v_y)` in the world frame (m, m/s). Per frame of
+:math:`\Delta t` = 0.1 s, prediction with a white-acceleration model of spectral density
+:math:`q` (workers turn and stop):
+
+.. math::
+    F = \begin{bmatrix} I & \Delta t\,I \\ 0 & I \end{bmatrix}, \qquad
+    Q = q \begin{bmatrix} \Delta t^3/3\,I & \Delta t^2/2\,I \\ \Delta t^2/2\,I & \Delta t\,I
+    \end{bmatrix},
+
+then each detection :math:`z` (a :class:`~swarm.tracking.measure.PersonMeasurement`: a
+position whose covariance :math:`R` is elongated along the viewing ray) is scored against each
+track by the Mahalanobis distance of its innovation,
+:math:`d^2 = (z - Hs)^\top S^{-1} (z - Hs)` with :math:`S = HPH^\top + R`, plus the log-det
+of :math:`S` and an appearance term :math:`\lVert a_z - a_t\rVert^2 / \sigma_a^2`. Pairs
+beyond either gate are impossible; the rest are assigned by
+``scipy.optimize.linear_sum_assignment``. An unmatched detection starts a track; a track
+unmatched for more than ``max_gap_s`` (occlusion) ends.
+
+Track ids are this robot's own (1, 2, ...): they mean nothing to other robots;
+:mod:`swarm.tracking.fleet` names them fleet-wide.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from swarm.tracking.measure import PersonMeasurement
+
+# chi-square quantile of 2 degrees of freedom at 99.9 %: a true match falls outside 1 in 1000.
+CHI2_2DOF_999 = 13.82
+# Cost of a forbidden pair in the assignment matrix (never chosen while any finite one fits).
+_FORBIDDEN = 1e6
+
+
+@dataclass
+class TrackerConfig:
+    dt_s: float = 0.1
+    # White-acceleration density (m^2/s^3): a worker changes speed by ~1 m/s within a second.
+    accel_density: float = 2.0
+    # How long a track coasts unseen (occlusion by a rack, a robot, another worker).
+    max_gap_s: float = 2.0
+    gate_chi2: float = CHI2_2DOF_999
+    # Appearance: mean-RGB distance scale and gate (the detector's colour noise is ~0.05 per
+    # channel, so one worker's boxes stay within ~0.2 of each other).
+    app_sigma: float = 0.1
+    app_gate: float = 0.35
+    # Weight of the appearance memory's update per matched detection.
+    app_alpha: float = 0.2
+    # Initial velocity uncertainty of a new track (m/s): a worker may be walking at 1.5 m/s.
+    init_speed_std: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.dt_s <= 0 or self.max_gap_s < 0 or self.gate_chi2 <= 0:
+            raise ValueError("dt_s and gate_chi2 must be positive, max_gap_s >= 0")
+        if not 0 < self.app_alpha <= 1 or self.app_sigma <= 0 or self.app_gate <= 0:
+            raise ValueError("app_alpha in (0, 1], app_sigma and app_gate positive")
+
+
+@dataclass
+class Track:
+    """One tracked person: id, Kalman state (4,) and covariance (4, 4), appearance (3,)."""
+
+    id: int
+    s: np.ndarray
+    P: np.ndarray
+    app: np.ndarray
+    born: int
+    last: int  # last frame with a detection
+    hits: int = 1
+    row: int = -1  # detection row matched this frame (-1: coasting)
+    local: int = -1  # that detection's frame-local id
+    meas: PersonMeasurement | None = field(default=None, repr=False)
+
+    @property
+    def xy(self) -> np.ndarray:
+        return self.s[:2]
+
+    @property
+    def vel(self) -> np.ndarray:
+        return self.s[2:]
+
+    @property
+    def pos_std_m(self) -> float:
+        """Standard deviation of the position estimate (m, the larger axis)."""
+        return float(np.sqrt(max(self.P[0, 0], self.P[1, 1])))
+
+
+def _mahalanobis2(dx: float, dy: float, sxx: float, sxy: float, syy: float
+                  ) -> tuple[float, float]:
+    """Squared Mahalanobis distance of (dx, dy) under [[sxx, sxy], [sxy, syy]], and the
+    covariance's log-determinant."""
+    det = sxx * syy - sxy * sxy
+    return (dx * dx * syy - 2.0 * dx * dy * sxy + dy * dy * sxx) / det, math.log(det)
+
+
+def gaussian_cost(dxy: np.ndarray, cov: np.ndarray) -> tuple[float, float]:
+    """:func:`_mahalanobis2` of an offset (2,) under a 2x2 covariance."""
+    return _mahalanobis2(float(dxy[0]), float(dxy[1]), float(cov[0, 0]), float(cov[0, 1]),
+                         float(cov[1, 1]))
+
+
+class PersonTracker:
+    """Tracks the persons of one robot's frames (see the module docstring)."""
+
+    def __init__(self, config: TrackerConfig | None = None) -> None:
+        self.cfg = config or TrackerConfig()
+        dt, q = self.cfg.dt_s, self.cfg.accel_density
+        eye = np.eye(2)
+        self._F = np.block([[eye, dt * eye], [np.zeros((2, 2)), eye]])
+        self._Q = q * np.block([[dt ** 3 / 3 * eye, dt ** 2 / 2 * eye],
+                                [dt ** 2 / 2 * eye, dt * eye]])
+        self.tracks: list[Track] = []
+        self._next_id = 1
+        self._frame: int | None = None
+
+    def reset(self) -> None:
+        self.tracks.clear()
+        self._next_id = 1
+        self._frame = None
+
+    def update(self, frame: int, meas: list[PersonMeasurement]) -> list[Track]:
+        """Advance to ``frame`` and take its detections; returns the tracks matched this frame
+        (one per detection, in detection order)."""
+        steps = 1 if self._frame is None else max(1, frame - self._frame)
+        self._frame = frame
+        for t in self.tracks:
+            for _ in range(steps):
+                t.s = self._F @ t.s
+                t.P = self._F @ t.P @ self._F.T + self._Q
+            t.row, t.local, t.meas = -1, -1, None
+        pairs = self._assign(meas)
+        matched: dict[int, Track] = {}
+        for ti, mi in pairs:
+            t = self.tracks[ti]
+            self._correct(t, meas[mi])
+            t.last, t.hits = frame, t.hits + 1
+            matched[mi] = t
+        for mi, m in enumerate(meas):
+            if mi not in matched:
+                matched[mi] = self._birth(frame, m)
+        for mi, t in matched.items():
+            t.row, t.local, t.meas = meas[mi].row, meas[mi].local, meas[mi]
+        gap = round(self.cfg.max_gap_s / self.cfg.dt_s)
+        self.tracks = [t for t in self.tracks if frame - t.last <= gap]
+        return [matched[i] for i in range(len(meas))]
+
+    # -- internals ---------------------------------------------------------------------------
+
+    def cost_matrix(self, meas: list[PersonMeasurement]) -> np.ndarray:
+        """(tracks, detections) assignment cost, _FORBIDDEN outside the gates."""
+        cfg = self.cfg
+        # A handful of tracks and detections: plain floats beat NumPy's per-call overhead.
+        c = np.full((len(self.tracks), len(meas)), _FORBIDDEN)
+        ms = [(float(m.xy[0]), float(m.xy[1]), float(m.cov[0, 0]), float(m.cov[0, 1]),
+               float(m.cov[1, 1]), m.app) for m in meas]
+        for i, t in enumerate(self.tracks):
+            tx, ty = float(t.s[0]), float(t.s[1])
+            pxx, pxy, pyy = float(t.P[0, 0]), float(t.P[0, 1]), float(t.P[1, 1])
+            for j, (mx, my, rxx, rxy, ryy, app) in enumerate(ms):
+                da = math.dist(app, t.app)
+                if da > cfg.app_gate:
+                    continue
+                d2, logdet = _mahalanobis2(mx - tx, my - ty, pxx + rxx, pxy + rxy, pyy + ryy)
+                if d2 > cfg.gate_chi2:
+                    continue
+                # Negative log-likelihood up to a constant: the log-det term keeps a vague
+                # (long-coasting) track from winning a detection that a fresh one explains.
+                c[i, j] = 0.5 * d2 + 0.5 * logdet + 0.5 * (da / cfg.app_sigma) ** 2
+        return c
+
+    def _assign(self, meas: list[PersonMeasurement]) -> list[tuple[int, int]]:
+        if not self.tracks or not meas:
+            return []
+        c = self.cost_matrix(meas)
+        rows, cols = linear_sum_assignment(c)
+        return [(int(r), int(k)) for r, k in zip(rows, cols, strict=True)
+                if c[r, k] < _FORBIDDEN]
+
+    def _correct(self, t: Track, m: PersonMeasurement) -> None:
+        # Position-only measurement (H = [I 0]): the gain needs the 2x2 innovation inverse
+        # only, written out rather than through np.linalg (this runs per person per frame).
+        P, R = t.P, m.cov
+        a, b, d = P[0, 0] + R[0, 0], P[0, 1] + R[0, 1], P[1, 1] + R[1, 1]
+        det = a * d - b * b
+        s_inv = np.array([[d, -b], [-b, a]]) / det
+        K = P[:, :2] @ s_inv  # (4, 2)
+        t.s = t.s + K @ (m.xy - t.s[:2])
+        t.P = P - K @ P[:2, :]
+        al = self.cfg.app_alpha
+        t.app = (1 - al) * t.app + al * m.app
+
+    def _birth(self, frame: int, m: PersonMeasurement) -> Track:
+        v0 = self.cfg.init_speed_std ** 2
+        P = np.zeros((4, 4))
+        P[:2, :2] = m.cov
+        P[2, 2] = P[3, 3] = v0
+        t = Track(self._next_id, np.array([m.xy[0], m.xy[1], 0.0, 0.0]), P, m.app.copy(),
+                  born=frame, last=frame)
+        self._next_id += 1
+        self.tracks.append(t)
+        return t

@@ -1,0 +1,135 @@
+"""The per-robot tracker, the fleet id rules and the identity pipeline on hand-built input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarm.tracking import FleetConfig, FleetIds, PersonTracker, RobotIdentity, TrackerConfig
+from swarm.tracking.fleet import MAX_FLEET_ID, TrackReport, mint_id
+from swarm.tracking.measure import PersonMeasurement, measure_persons, ray_covariance
+from swarm.tracking.tracker import Track
+from tests.swarm.tracking.scenes import BLUE, RED, Robot, Worker, line, observe
+
+
+def meas(x: float, y: float, app=RED, row: int = 0) -> PersonMeasurement:
+    return PersonMeasurement(row=row, local=row, xy=np.array([x, y]),
+                             cov=ray_covariance(4.0, 0.0), app=np.asarray(app, float),
+                             range_m=4.0, conf=0.9)
+
+
+def test_a_steady_walk_is_one_track_and_its_velocity_is_learnt():
+    tr = PersonTracker()
+    ids = set()
+    for k in range(40):
+        (t,) = tr.update(k, [meas(1.0 + 0.12 * k, 2.0)])  # 1.2 m/s along x
+        ids.add(t.id)
+    assert ids == {1}
+    np.testing.assert_allclose(t.vel, [1.2, 0.0], atol=0.1)
+
+
+@pytest.mark.parametrize(("gap_frames", "same"), [(15, True), (25, False)])
+def test_a_gap_under_two_seconds_keeps_the_track_a_longer_one_ends_it(gap_frames, same):
+    tr = PersonTracker(TrackerConfig(max_gap_s=2.0))
+    for k in range(20):
+        (first,) = tr.update(k, [meas(3.0, 3.0)])
+    for k in range(20, 20 + gap_frames):
+        assert tr.update(k, []) == []
+    (again,) = tr.update(20 + gap_frames, [meas(3.0, 3.0)])
+    assert (again.id == first.id) is same
+
+
+def test_two_workers_apart_are_two_tracks_and_appearance_keeps_them_apart():
+    tr = PersonTracker()
+    for k in range(10):
+        a, b = tr.update(k, [meas(2.0, 2.0, RED, 0), meas(2.3, 2.1, BLUE, 1)])
+    assert a.id != b.id
+    # the same two, listed the other way round: each detection keeps its worker's track
+    b2, a2 = tr.update(10, [meas(2.3, 2.1, BLUE, 0), meas(2.0, 2.0, RED, 1)])
+    assert (a2.id, b2.id) == (a.id, b.id)
+
+
+def test_ray_covariance_is_long_along_the_ray_and_narrow_across():
+    c = ray_covariance(10.0, np.pi / 2)  # looking along +y
+    assert c[1, 1] > 10 * c[0, 0]
+    np.testing.assert_allclose(c, c.T)
+    np.testing.assert_allclose(np.linalg.eigvalsh(c), sorted([0.11 ** 2, 0.47 ** 2]), rtol=1e-6)
+
+
+def test_minted_ids_fit_a_key_chunk_and_differ():
+    ids = {mint_id("r1", f, t) for f in range(50) for t in range(1, 5)}
+    assert len(ids) == 200 and all(0 <= h <= MAX_FLEET_ID for h in ids)
+
+
+def _track(tid: int, x: float, y: float, app=RED) -> Track:
+    return Track(tid, np.array([x, y, 0.0, 0.0]), np.diag([0.04, 0.04, 0.25, 0.25]),
+                 np.asarray(app, float), born=0, last=0)
+
+
+def _report(robot: str, frame: int, human: int, x: float, y: float, born: int = 0,
+            since: int = 0, app=RED) -> TrackReport:
+    return TrackReport(robot, frame, human, born, np.array([x, y]), np.zeros(2), 0.2,
+                       np.asarray(app, float), since)
+
+
+def test_a_report_is_used_from_the_next_frame_on_only():
+    f = FleetIds("r1")
+    f.receive([_report("r2", 5, 777, 3.0, 3.0)])
+    t = _track(1, 3.0, 3.0)
+    ids, _, _ = f.assign(5, [t], [t])  # same frame as the report: not known yet, mint
+    assert ids[0] != 777
+    f2 = FleetIds("r1")
+    f2.receive([_report("r2", 5, 777, 3.0, 3.0)])
+    ids2, _, reports = f2.assign(6, [t], [t])
+    assert ids2 == [777] and reports[0].human == 777 and reports[0].born == 0
+
+
+def test_a_new_track_adopts_the_id_that_predicts_it_and_not_a_far_one():
+    f = FleetIds("r1")
+    f.receive([_report("r2", 9, 111, 3.0, 3.0), _report("r2", 9, 222, 8.0, 3.0, app=BLUE)])
+    t = _track(1, 7.9, 3.1, BLUE)
+    ids, _, _ = f.assign(10, [t], [t])
+    assert ids == [222]
+
+
+def test_merge_moves_to_the_older_id_after_merge_frames():
+    cfg = FleetConfig(merge_frames=3)
+    f = FleetIds("r1", cfg)
+    t = _track(1, 3.0, 3.0)
+    (mine,), _, _ = f.assign(0, [t], [t])  # minted at frame 0
+    older = 5  # born at -10: older than ours
+    seen = []
+    for k in range(1, 6):
+        f.receive([_report("r2", k - 1, older, 3.05, 3.0, born=-10)])
+        ids, renames, _ = f.assign(k, [t], [t])
+        seen.append((ids[0], renames))
+    assert [s[0] for s in seen] == [mine, mine, older, older, older]
+    assert seen[2][1] == {mine: older}
+
+
+def test_the_younger_claim_lets_an_id_go_when_another_robot_reports_it_elsewhere():
+    f = FleetIds("r1", FleetConfig(conflict_frames=2))
+    f.receive([_report("r2", 0, 999, 9.0, 9.0, since=0)])
+    t = _track(1, 3.0, 3.0)
+    f.held[1], f.since[1] = 999, 5  # we took 999 at frame 5; r2 has had it since frame 0
+    ids = []
+    for k in range(6, 9):
+        f.receive([_report("r2", k - 1, 999, 9.0, 9.0, since=0)])
+        got, _, _ = f.assign(k, [t], [t])
+        ids.append(got[0])
+    assert ids[0] == 999 and ids[1] != 999 and ids[2] == ids[1]
+
+
+def test_identity_keys_the_frame_by_fleet_ids():
+    robot = Robot("r1", (0.0, 6.0, 0.0))
+    w1, w2 = Worker(1, line((4, 5), (4, 5), 1), RED), Worker(2, line((6, 7), (6, 7), 1), BLUE)
+    obs, truth = observe(robot, [w1, w2], 0, np.random.default_rng(0))
+    kp = {i: np.full((17, 3), float(i), np.float32) for i in range(2)}
+    obs.keypoints = kp
+    idf = RobotIdentity("r1").process(obs)
+    assert len(idf.rows) == 2 and set(idf.obs.humans()) == set(idf.rows)
+    for h, row in idf.rows.items():
+        assert idf.obs.tracks[row] == h
+        np.testing.assert_array_equal(idf.obs.keypoints[h], kp[int(obs.tracks[row])])
+    assert [r.human for r in idf.reports] == sorted(idf.rows)
+    assert len(measure_persons(obs)) == 2 and sorted(truth) == [1, 2]
