@@ -41,6 +41,13 @@ class HumanState:
     label: int
     walking: bool
     keypoints: np.ndarray = field(default_factory=lambda: np.zeros((17, 3)))
+    # Index into CLOTHING_COLORS of what the worker wears (the renderer paints it); by default
+    # the colour of the id, the same for everyone in a same-clothes world.
+    clothing: int | None = None
+
+    @property
+    def clothing_index(self) -> int:
+        return clothing_of(self.id) if self.clothing is None else int(self.clothing)
 
 
 class Human:
@@ -48,14 +55,16 @@ class Human:
 
     def __init__(self, human_id: int, layout: Layout, grid: OccupancyGrid,
                  fields: list[np.ndarray], scenario: ScenarioConfig,
-                 rng: np.random.Generator) -> None:
+                 rng: np.random.Generator, clothing: int | None = None) -> None:
         self.id = human_id
         self.layout = layout
         self.grid = grid
         self.fields = fields
         self.cfg = scenario
         self.rng = rng
-        name, color = CLOTHING_COLORS[(human_id - 1) % len(CLOTHING_COLORS)]
+        # The colour follows the id unless given (same_clothes: everyone wears one colour).
+        self.clothing = clothing_of(human_id) if clothing is None else int(clothing)
+        name, color = CLOTHING_COLORS[self.clothing]
         self.color_name, self.color = name, color
         self.height_m = float(np.clip(rng.normal(1.74, 0.08), 1.55, 1.95))
         self.task = self._draw_task()
@@ -290,7 +299,12 @@ class Human:
             id=self.id, color=self.color, height_m=self.height_m, xy=self.xy.copy(),
             body_yaw=self.body_yaw, head_yaw=float(self.head_yaw), speed_mps=self.speed,
             posture=self.posture, label=self.target, walking=self.mode != "dwell",
-            keypoints=kp)
+            keypoints=kp, clothing=self.clothing)
+
+
+def clothing_of(human_id: int) -> int:
+    """The CLOTHING_COLORS index a worker of this id wears by default (id = index + 1)."""
+    return (int(human_id) - 1) % len(CLOTHING_COLORS)
 
 
 def _wrap(a: float) -> float:

@@ -9,12 +9,19 @@ Two detectors: ``"geometric"`` (default, ``sim_bridge.detector``) works on the w
 ``"pixels"`` renders every robot's camera image (``render``), damages it (``degrade``) and
 detects from the image alone (``sim_bridge.pixels``, docs/camera.md). Rendering draws from its
 own seed streams, spawned after the others, so the geometric output of a seed never changes.
+
+Identity and pose (docs/world.md, "Identity and pose"): with ``ids="anonymous"`` (default) a
+frame's person detections carry frame-local ids only (``sim_bridge.identity``); ``"oracle"``
+keeps the true worker id. The reported ``pose`` carries a drifting localisation error
+(``sim_bridge.pose_noise``, its own seed stream after the render streams); the detector still
+projects from the true pose. ``WorldFrame.det_truth`` and ``true_poses`` keep the truth, for
+scoring only.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -22,9 +29,11 @@ import numpy as np
 
 from sim_bridge.detector import DetectorConfig, GeometricDetector
 from sim_bridge.humans import DT_S, Human, HumanState
+from sim_bridge.identity import anonymize, true_ids
 from sim_bridge.layout import Layout, load_layout
 from sim_bridge.occlusion import Occluders
 from sim_bridge.planner import OccupancyGrid
+from sim_bridge.pose_noise import PoseNoise
 from sim_bridge.robots import DEFAULT_CAMERA, ROBOT_HEIGHT_M, ROBOT_RADIUS_M, Robot
 from sim_bridge.scenarios import ScenarioConfig, scenario_config
 from swarm.observation import FrameObservation
@@ -35,6 +44,9 @@ if TYPE_CHECKING:
     from sim_bridge.render import RenderConfig
 
 DETECTORS = ("geometric", "pixels")
+IDS = ("anonymous", "oracle")
+# The one colour everybody wears in a same-clothes world (CLOTHING_COLORS index: blue).
+SAME_CLOTHING = 2
 
 FPS = 10.0
 HUMAN_RADIUS_M = 0.25
@@ -51,6 +63,11 @@ class WorldFrame:
     # What each robot's camera delivered this frame (BGR uint8, after degradation), in robot
     # order; None unless the world renders (pixel detector, or a RenderConfig given).
     images: list[np.ndarray] | None = None
+    # Scoring only, never on a robot's path: per robot (robot order) the true worker id of
+    # each detection row of its observation (int64 (M,), -1 for objects), and the exact
+    # poses (R, 3) x_m, y_m, yaw_rad (the observations' `pose` carries the localisation error).
+    det_truth: list[np.ndarray] = field(default_factory=list)
+    true_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
 class World:
@@ -61,6 +78,11 @@ class World:
     the geometric detector (to save them); ``degrade`` damages them, every camera alike or per
     robot id (``{"r1": DegradeConfig(...)}``, the others clean); ``pixel_model`` is the fitted
     pixel detector (default: the shipped one).
+
+    ``ids``: ``"anonymous"`` (person detections carry frame-local ids 0..K-1 in an order that
+    carries no identity) or ``"oracle"`` (the true worker id). ``pose_noise``: stationary
+    standard deviation of the reported pose's error (metres per axis, degrees of yaw).
+    ``same_clothes``: every worker wears the same colour.
     """
 
     def __init__(self, scenario: int | ScenarioConfig = 3, num_robots: int = 4,
@@ -68,7 +90,16 @@ class World:
                  detector: DetectorConfig | str | None = None,
                  render: RenderConfig | None = None,
                  degrade: DegradeConfig | Mapping[str, DegradeConfig] | None = None,
-                 pixel_model: PixelModel | str | Path | None = None) -> None:
+                 pixel_model: PixelModel | str | Path | None = None,
+                 ids: str = "anonymous", pose_noise: tuple[float, float] = (0.10, 2.0),
+                 same_clothes: bool = False) -> None:
+        if ids not in IDS:
+            raise ValueError(f"ids must be one of {IDS}, got {ids!r}")
+        if len(pose_noise) != 2 or min(pose_noise) < 0 or not np.isfinite(pose_noise).all():
+            raise ValueError(f"pose_noise must be (metres >= 0, degrees >= 0), got {pose_noise}")
+        self.ids = ids
+        self.pose_noise = (float(pose_noise[0]), float(pose_noise[1]))
+        self.same_clothes = bool(same_clothes)
         self.cfg = scenario if isinstance(scenario, ScenarioConfig) else scenario_config(scenario)
         self.layout = layout if isinstance(layout, Layout) else load_layout(layout)
         if not 1 <= num_robots <= len(self.layout.robots):
@@ -126,6 +157,10 @@ class World:
         self.det_rngs = [np.random.default_rng(s) for s in det_ss.spawn(self.num_robots)]
         if self.rig is not None:
             self.rig.reset(ss.spawn(1)[0], self.num_robots)
+        # Spawned by index after every other stream (render included, whether or not this world
+        # renders): the workers, robots and detections of a seed never depend on pose noise.
+        self.pose_err = PoseNoise(self.num_robots, *self.pose_noise, DT_S,
+                                  np.random.default_rng(_child(ss, _POSE_STREAM)))
         self.frame = 0
         self._seeded = True
         return self._observe()
@@ -140,7 +175,8 @@ class World:
 
     def _spawn_workers(self, human_ss: np.random.SeedSequence) -> list[Human]:
         rngs = [np.random.default_rng(s) for s in human_ss.spawn(self.num_humans)]
-        humans = [Human(i + 1, self.layout, self.walk_grid, self.fields, self.cfg, r)
+        clothing = SAME_CLOTHING if self.same_clothes else None
+        humans = [Human(i + 1, self.layout, self.walk_grid, self.fields, self.cfg, r, clothing)
                   for i, r in enumerate(rngs)]
         for h in humans:
             h.others = [o for o in humans if o is not h]
@@ -151,12 +187,14 @@ class World:
             raise RuntimeError("call reset(seed=...) before step()")
         for h in self.humans:
             h.step()
-        for r, obs in zip(self.robots, self._last_obs, strict=True):
+        for r, ids in zip(self.robots, self._last_truth, strict=True):
             # A patrolling robot pans its camera towards the worker it just saw (its own
-            # detection; the world only spares it the range estimate).
-            seen = [h for h in self._last_states if h.id in obs.keypoints]
+            # detection; the world, the robot's motion controller here, spares it the range
+            # estimate and so reads which worker each detection is).
+            seen = [h for h in self._last_states if h.id in set(ids.tolist())]
             r.track(min(seen, key=lambda h: np.hypot(*(h.xy - r.xy))).xy if seen else None)
             r.step()
+        self.pose_err.step()
         self.frame += 1
         return self._observe()
 
@@ -175,8 +213,23 @@ class World:
             # their crops from it); it is never put on the wire or in an episode file.
             for o, img in zip(obs, images, strict=True):
                 o.image = img
-        self._last_obs = obs
-        return WorldFrame(self.frame, t, obs, states, images)
+        obs, truth = self._identify(obs)
+        true_poses = np.array([r.pose for r in self.robots], dtype=np.float64).reshape(-1, 3)
+        for i, o in enumerate(obs):
+            # The camera is where the robot is (the detector projected from the true pose);
+            # only what the robot believes of its pose is off.
+            o.pose = self.pose_err.apply(o.pose, i)
+        self._last_truth = truth
+        return WorldFrame(self.frame, t, obs, states, images, det_truth=truth,
+                          true_poses=true_poses)
+
+    def _identify(self, obs: list[FrameObservation]
+                  ) -> tuple[list[FrameObservation], list[np.ndarray]]:
+        """The observations as the ids mode has them, and the true worker id of every row."""
+        if self.ids == "oracle":
+            return obs, [true_ids(o) for o in obs]
+        pairs = [anonymize(o) for o in obs]
+        return [p[0] for p in pairs], [p[1] for p in pairs]
 
     def geometric_observations(self) -> list[FrameObservation]:
         """What the geometric detector reports of the current frame (with a pixel detector
@@ -214,8 +267,18 @@ class World:
 
 
 def _streams(ss: np.random.SeedSequence) -> list[np.random.SeedSequence]:
-    """The episode seed's independent streams: workers, robots, detectors (in that order)."""
+    """The episode seed's independent streams: workers, robots, detectors (in that order).
+    Child 3 is the render stream (``reset``), child 4 the pose noise."""
     return ss.spawn(3)
+
+
+_POSE_STREAM = 4
+
+
+def _child(ss: np.random.SeedSequence, index: int) -> np.random.SeedSequence:
+    """The ``index``-th child of ``ss``, as ``ss.spawn`` would make it, whatever was spawned."""
+    return np.random.SeedSequence(ss.entropy, spawn_key=(*ss.spawn_key, index),
+                                  pool_size=ss.pool_size)
 
 
 def _square(xy: np.ndarray, r: float) -> np.ndarray:

@@ -38,8 +38,9 @@ def draw_figure(canvas: Canvas, h: HumanState, light: Lighting) -> None:
     H = h.height_m
     kp = np.asarray(h.keypoints, dtype=np.float64)
     view = canvas.view
-    cloth = palette.CLOTHING_RGB[(h.id - 1) % len(palette.CLOTHING_RGB)]
-    cloth_label = palette.clothing_label(h.id)
+    # What the worker wears (one colour for all in a same-clothes world), not their id.
+    cloth = palette.CLOTHING_RGB[h.clothing_index]
+    cloth_label = palette.clothing_label(h.clothing_index + 1)
     to_cam = view.eye[:2] - h.xy
     to_cam /= max(1e-9, float(np.linalg.norm(to_cam)))
     # Limbs are round: shade them as a surface turned half towards the camera.
