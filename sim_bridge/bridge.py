@@ -92,6 +92,12 @@ class BridgeConfig:
     save_images_dir: str | None = None
     save_every: int = 10
     save_max: int = 1000
+    # Identity and localisation (docs/world.md): frame-local person ids or the oracle worker
+    # id; std of the reported pose's drifting error (m, deg); one colour for every worker.
+    ids: str = "anonymous"
+    pose_noise_m: float = 0.10
+    pose_noise_deg: float = 2.0
+    same_clothes: bool = False
 
     def __post_init__(self) -> None:
         if self.rate_hz <= 0 or self.seconds <= 0:
@@ -110,7 +116,9 @@ class BridgeConfig:
                            seconds=self.seconds, layout=self.layout, detector=self.detector,
                            blur_kernel_px=self.blur_kernel_px,
                            noise_std_8bit=self.noise_std_8bit,
-                           degrade_robots=self.degrade_robots)
+                           degrade_robots=self.degrade_robots, ids=self.ids,
+                           pose_noise_m=self.pose_noise_m, pose_noise_deg=self.pose_noise_deg,
+                           same_clothes=self.same_clothes)
 
     def world(self):
         """The world this bridge publishes (renders images when they are to be saved)."""

@@ -25,7 +25,7 @@ from sim_bridge.detector import project
 from sim_bridge.frame_images import draw_detections
 from sim_bridge.humans import HumanState
 from sim_bridge.noise_study import NOISE_LEVELS, NoiseLevel
-from sim_bridge.world import World
+from sim_bridge.world import EXACT_WORLD, World
 from swarm.observation import FrameObservation
 
 log = logging.getLogger(__name__)
@@ -38,7 +38,7 @@ _TITLE_PX = 26
 def best_frame(scenario: int, robots: int, seed: int, frames: int = 300, skip: int = 20) -> int:
     """First frame (after ``skip``) in which the geometric detector sees worker 1 from the most
     robots."""
-    w = World(scenario, robots)
+    w = World(scenario, robots, **EXACT_WORLD)
     w.reset(seed=seed)
     best, best_n = skip, -1
     for f in range(1, frames):
@@ -70,7 +70,7 @@ def make_contact_sheet(out: str | Path = DEFAULT_OUT,
     frame = best_frame(scenario, robots, seed) if frame is None else frame
     rows = []
     for lv in levels:
-        w = World(scenario, robots, detector="pixels", degrade=lv.degrade())
+        w = World(scenario, robots, detector="pixels", degrade=lv.degrade(), **EXACT_WORLD)
         wf = w.reset(seed=seed)
         for _ in range(frame):
             wf = w.step()

@@ -30,6 +30,8 @@ _WORLD_CACHE: dict[EpisodeSpec, Any] = {}
 
 def _run(spec: EpisodeSpec, seed: int) -> Episode:
     # Building a world plans the distance fields once; reuse it for every episode in a worker.
+    # Episodes are labelled by true worker: recorded from oracle ids, with the spec's pose noise.
+    spec = spec.training()
     world = _WORLD_CACHE.get(spec)
     if world is None:
         world = _WORLD_CACHE[spec] = spec.world()

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -15,7 +15,8 @@ from swarm.data.episode import Episode
 if TYPE_CHECKING:
     from sim_bridge.degrade import DegradeConfig
 
-GENERATOR_VERSION = "sim_bridge-1"
+# 2: the reported robot pose carries the drifting localisation error by default (0.10 m, 2 deg).
+GENERATOR_VERSION = "sim_bridge-2"
 
 
 @dataclass(frozen=True)
@@ -35,16 +36,38 @@ class EpisodeSpec:
     noise_std_8bit: float = 0.0
     # Robots whose camera is damaged (empty: every robot); the others keep a clean camera.
     degrade_robots: tuple[str, ...] = ()
+    # Identity and localisation (docs/world.md): "anonymous" frame-local person ids or the
+    # "oracle" worker id; stationary std of the reported pose's drifting error; one colour
+    # for every worker. Recorded episodes are always keyed by the true worker (``training``).
+    ids: str = "anonymous"
+    pose_noise_m: float = 0.10
+    pose_noise_deg: float = 2.0
+    same_clothes: bool = False
 
     def __post_init__(self) -> None:
         if self.seconds <= 0:
             raise ValueError("seconds must be positive")
+        if self.ids not in ("anonymous", "oracle"):
+            raise ValueError(f"ids must be 'anonymous' or 'oracle', got {self.ids!r}")
+        if not (self.pose_noise_m >= 0 and self.pose_noise_deg >= 0):
+            raise ValueError(f"pose noise must be >= 0, got {self.pose_noise_m} m, "
+                             f"{self.pose_noise_deg} deg")
         if self.detector not in ("geometric", "pixels"):
             raise ValueError(f"detector must be 'geometric' or 'pixels', got {self.detector!r}")
         if self.detector == "geometric" and (self.blur_kernel_px or self.noise_std_8bit):
             raise ValueError("blur and noise damage camera images: use detector='pixels' "
                              "(the geometric detector has the quality knob)")
         object.__setattr__(self, "degrade_robots", tuple(str(r) for r in self.degrade_robots))
+        object.__setattr__(self, "same_clothes", bool(self.same_clothes))
+
+    @property
+    def pose_noise(self) -> tuple[float, float]:
+        return (float(self.pose_noise_m), float(self.pose_noise_deg))
+
+    def training(self) -> EpisodeSpec:
+        """This spec as data sets record it: oracle ids (episodes are labelled by true worker)
+        and the same pose noise (what a robot will believe of its pose)."""
+        return replace(self, ids="oracle")
 
     def world(self, render_images: bool = False) -> World:
         """The world of this spec; ``render_images`` makes a geometric world draw the camera
@@ -56,9 +79,12 @@ class EpisodeSpec:
 
                 render = RenderConfig()
             return World(self.scenario, self.robots, self.humans, self.layout,
-                         DetectorConfig(quality=self.quality), render=render)
+                         DetectorConfig(quality=self.quality), render=render, **self._who())
         return World(self.scenario, self.robots, self.humans, self.layout, detector="pixels",
-                     degrade=self.damage())
+                     degrade=self.damage(), **self._who())
+
+    def _who(self) -> dict:
+        return {"ids": self.ids, "pose_noise": self.pose_noise, "same_clothes": self.same_clothes}
 
     def damage(self) -> DegradeConfig | dict[str, DegradeConfig]:
         """The camera damage as ``World`` takes it: one config, or one per damaged robot."""
@@ -85,6 +111,8 @@ def record_episode(world: World, seed: int, seconds: float) -> Episode:
 def frames_to_episode(world: World, frames: list[WorldFrame], seed: int) -> Episode:
     R, T, H = world.num_robots, len(frames), world.num_humans
     human_ids = [h.id for h in frames[0].humans]
+    # Episodes are keyed by the true worker whatever the world's ids mode: a detection's
+    # track is its true id (det_truth), its keypoints go to that worker.
     pose = np.zeros((R, T, 3), np.float32)
     vis = np.zeros((R, T), np.float32)
     kp = np.zeros((R, T, H, NUM_KEYPOINTS, 3), np.float32)
@@ -100,11 +128,13 @@ def frames_to_episode(world: World, frames: list[WorldFrame], seed: int) -> Epis
             det_cls.append(o.classes)
             det_box.append(o.boxes_px)
             det_conf.append(o.confs)
-            det_track.append(o.tracks)
+            truth = wf.det_truth[r] if wf.det_truth else o.tracks
+            det_track.append(truth)
             det_color.append(o.colors)
+            kps = _keypoints_by_truth(o, truth)
             for hi, hid in enumerate(human_ids):
-                if hid in o.keypoints:
-                    kp[r, f, hi] = o.keypoints[hid]
+                if hid in kps:
+                    kp[r, f, hi] = kps[hid]
                     kp_seen[r, f, hi] = True
     truth_pos = np.array([[h.xy for h in wf.humans] for wf in frames], np.float32)
     truth_label = np.array([[h.label for h in wf.humans] for wf in frames], np.int8)
@@ -118,6 +148,7 @@ def frames_to_episode(world: World, frames: list[WorldFrame], seed: int) -> Epis
         "stations": layout.station_spots().round(3).tolist(),
         "floor_m": list(layout.floor_m), "quality": world.detector_cfg.quality,
         "robots_move": world.cfg.robots_move,
+        "pose_noise": list(world.pose_noise), "same_clothes": world.same_clothes,
     }
     if world.detector_kind != "geometric" and world.rig is not None:
         dmg = world.rig.damage_of(world.robot_ids[0])
@@ -143,3 +174,15 @@ def frames_to_episode(world: World, frames: list[WorldFrame], seed: int) -> Epis
         det_color=cat(det_color).astype(np.float32).reshape(-1, 3),
         kp=kp, kp_seen=kp_seen, truth_pos=truth_pos, truth_label=truth_label,
         truth_walking=truth_walk)
+
+
+def _keypoints_by_truth(obs, truth: np.ndarray) -> dict[int, np.ndarray]:
+    """The observation's keypoints keyed by true worker id (``truth``: per detection row)."""
+    if np.array_equal(obs.tracks, truth):
+        return obs.keypoints
+    out = {}
+    for row in np.flatnonzero((obs.classes == 0) & (truth >= 0)):
+        kp = obs.keypoints.get(int(obs.tracks[row]))
+        if kp is not None:
+            out[int(truth[row])] = kp
+    return out

@@ -44,7 +44,7 @@ from tqdm import tqdm
 from sim_bridge.degrade import degrade
 from sim_bridge.episodes import episode_seeds, frames_to_episode
 from sim_bridge.noise_study import NOISE_LEVELS, NoiseLevel
-from sim_bridge.world import FPS, World, WorldFrame
+from sim_bridge.world import EXACT_WORLD, FPS, World, WorldFrame
 from swarm.bundle import ModelBank
 from swarm.data.episode import Episode
 from swarm.evaluate import EpisodePredictions, predict_episode
@@ -147,7 +147,8 @@ def record_levels(cfg: NoiseEvalConfig, seed: int) -> list[Episode]:
     key = (cfg.scenario, cfg.robots)
     world = _WORLDS.get(key)
     if world is None:
-        world = _WORLDS[key] = World(cfg.scenario, cfg.robots, 1, detector="pixels")
+        world = _WORLDS[key] = World(cfg.scenario, cfg.robots, 1, detector="pixels",
+                                             **EXACT_WORLD)
     if world.cfg.robots_move:
         raise ValueError("the noise study needs static robots (scenario 1 or 2): a moving "
                          "robot's path would depend on what its damaged camera saw")

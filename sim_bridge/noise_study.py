@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from sim_bridge.degrade import DegradeConfig
-from sim_bridge.world import World
+from sim_bridge.world import EXACT_WORLD, World
 
 log = logging.getLogger(__name__)
 
@@ -56,7 +56,7 @@ NOISE_LEVELS: tuple[NoiseLevel, ...] = (
 def measure_detection(level: NoiseLevel, scenario: int = 2, robots: int = 3, seed: int = 0,
                       seconds: float = 30.0, human: int = 1) -> dict[str, Any]:
     """Detection figures of the pixel detector at one damage level (see module doc)."""
-    w = World(scenario, robots, detector="pixels", degrade=level.degrade())
+    w = World(scenario, robots, detector="pixels", degrade=level.degrade(), **EXACT_WORLD)
     w.reset(seed=seed)
     pix, geo, confs, nodes, objects = [], [], [], [], []
     for _ in range(round(seconds * 10)):

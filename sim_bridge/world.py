@@ -47,6 +47,9 @@ DETECTORS = ("geometric", "pixels")
 IDS = ("anonymous", "oracle")
 # The one colour everybody wears in a same-clothes world (CLOTHING_COLORS index: blue).
 SAME_CLOTHING = 2
+# The world with the simulator's help (true ids, exact pose): for the detector studies, which
+# score detections against the truth, and for ablations.
+EXACT_WORLD = {"ids": "oracle", "pose_noise": (0.0, 0.0)}
 
 FPS = 10.0
 HUMAN_RADIUS_M = 0.25

@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         out = generate_dataset(args.out, spec, args.episodes, args.seed, workers=args.workers)
         log.info("wrote %d episodes to %s", args.episodes, out)
     if args.preview is not None:
-        ep = record_episode(spec.world(), episode_seeds(args.seed, 1)[0], spec.seconds)
+        ep = record_episode(spec.training().world(), episode_seeds(args.seed, 1)[0], spec.seconds)
         log.info("preview of episode 0 written to %s", save_preview(ep, args.preview))
     return 0
 

@@ -91,6 +91,7 @@ def make_source(workers: int | None, progress: bool) -> Any:
 
 
 def _context(args: argparse.Namespace) -> Any:
+    from sim_bridge.episodes import GENERATOR_VERSION
     from swarm.studies.context import StudyContext, TrainBudget
 
     opts: dict[str, Any] = {"drop": getattr(args, "drop", None),
@@ -103,7 +104,7 @@ def _context(args: argparse.Namespace) -> Any:
                           budget_s=args.train_budget_s, seed=args.train_seed,
                           gcn_epochs=args.train_epochs[0], gru_epochs=args.train_epochs[1],
                           cnn_epochs=args.train_epochs[2]),
-        progress=not args.no_progress, options=opts)
+        progress=not args.no_progress, options=opts, data_version=GENERATOR_VERSION)
 
 
 def _command(argv_study: str, args: argparse.Namespace) -> str:

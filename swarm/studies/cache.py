@@ -54,7 +54,8 @@ class Variant:
         recipe = {k: v for k, v in asdict(train_config(ctx)).items() if k != "progress"}
         blob = {"bank_format": BANK_FORMAT, "config": self.config.to_dict(),
                 "robots": self.robots, "humans": self.humans, "augment": self.augment,
-                "train": ctx.train.as_dict(), "recipe": recipe, "extra": self.extra}
+                "train": ctx.train.as_dict(), "recipe": recipe, "extra": self.extra,
+                "data": ctx.data_version}
         raw = json.dumps(blob, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(raw.encode()).hexdigest()[:16]
 

@@ -84,6 +84,9 @@ class StudyContext:
     train: TrainBudget = field(default_factory=TrainBudget)
     progress: bool = True
     options: dict[str, Any] = field(default_factory=dict)
+    # Version of the episode generator behind ``source`` (the CLI passes sim_bridge's
+    # GENERATOR_VERSION): part of every cached bank's key, so new simulated data retrains.
+    data_version: str = ""
     _episodes: dict[EpisodeRequest, list[Episode]] = field(default_factory=dict, repr=False)
     _bank: ModelBank | None = field(default=None, repr=False)
 
