@@ -25,6 +25,7 @@ from codec.constants import (
     NO_TRACK,
     NUM_ACTIONS,
     NUM_KEYPOINTS,
+    PERSON_CLASS,
     SCHEMA_VERSION,
     TRUTH_ROBOT,
 )
@@ -54,7 +55,7 @@ from codec.keys import (
 )
 from codec.mode import mode_name, parse_mode
 from codec.seen import SeenMsg, decode_seen
-from codec.truth import TruthHuman, TruthMsg, decode_truth
+from codec.truth import TruthHuman, TruthMsg, TruthView, decode_truth
 from codec.vote import VoteMsg, decode_vote
 
 __all__ = [
@@ -73,6 +74,7 @@ __all__ = [
     "NO_TRACK",
     "NUM_ACTIONS",
     "NUM_KEYPOINTS",
+    "PERSON_CLASS",
     "REASONS",
     "SCHEMA_VERSION",
     "TRUTH_ROBOT",
@@ -86,6 +88,7 @@ __all__ = [
     "SeenMsg",
     "TruthHuman",
     "TruthMsg",
+    "TruthView",
     "VoteMsg",
     "alive_key",
     "alive_sub",

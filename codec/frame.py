@@ -1,7 +1,8 @@
 """FrameMsg: one camera frame's detections, keypoints, pose and camera for one robot.
 
 Key: swarm/<fleet>/sim/<robot>/frame. Detections are struct-of-arrays over M rows, M given
-by `cls`; `kp` maps a human id to its 17 COCO keypoints (x_px, y_px, conf).
+by `cls`; `track` is the camera's own detection/track id (no meaning to other robots); `kp`
+maps the row index of a person detection to its 17 COCO keypoints (x_px, y_px, conf).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from codec.constants import (
     MAX_KEYPOINT_SETS,
     NO_TRACK,
     NUM_KEYPOINTS,
+    PERSON_CLASS,
     POSE_DIMS,
     SCHEMA_VERSION,
 )
@@ -58,7 +60,7 @@ _KEYS = (
     "kp",
     "vis",
 )
-_KP_KEYS = ("human", "kp")
+_KP_KEYS = ("det", "kp")
 _KP_SHAPE = (NUM_KEYPOINTS, KEYPOINT_DIMS)
 # cam = fx, fy, cx, cy, width_px, height_px, mount_height_m, range_m
 _CAM_NAMES = ("fx", "fy", "cx", "cy", "width_px", "height_px", "mount_height_m", "range_m")
@@ -86,8 +88,9 @@ class FrameMsg(WireMessage):
 
     pose (3,) x_m, y_m, yaw_rad; cam (8,) fx, fy, cx, cy, width_px, height_px,
     mount_height_m, range_m; cls (M,) int64 class ids 0..255; box (M, 4) x1, y1, x2, y2 px;
-    conf (M,) in [0, 1]; track (M,) int64, -1 for objects, global human id for persons;
-    color (M, 3) mean RGB in [0, 1]; kp {human id: (17, 3) x_px, y_px, conf};
+    conf (M,) in [0, 1]; track (M,) int64, the camera's own detection/track id (-1 for
+    objects or none; no meaning to other robots); color (M, 3) mean RGB in [0, 1];
+    kp {row index of a person detection: (17, 3) x_px, y_px, conf};
     vis: visibility ratio in [0, 1].
     """
 
@@ -120,7 +123,7 @@ class FrameMsg(WireMessage):
         self._set("conf", check_f32(self.conf, "frame.conf", (m,), 0.0, 1.0))
         self._set("track", check_i64(self.track, "frame.track", NO_TRACK, MAX_HUMAN_ID, length=m))
         self._set("color", check_f32(self.color, "frame.color", (m, COLOR_DIMS), 0.0, 1.0))
-        self._set("kp", _check_keypoints(self.kp))
+        self._set("kp", _check_keypoints(self.kp, cls))
         self._set("vis", check_unit(self.vis, "frame.vis"))
 
     @property
@@ -139,7 +142,7 @@ class FrameMsg(WireMessage):
             "conf": f32_bin(self.conf),
             "track": self.track.tolist(),
             "color": f32_bin(self.color),
-            "kp": [{"human": h, "kp": f32_bin(self.kp[h])} for h in sorted(self.kp)],
+            "kp": [{"det": d, "kp": f32_bin(self.kp[d])} for d in sorted(self.kp)],
             "vis": self.vis,
         }
 
@@ -167,7 +170,7 @@ def _check_boxes(value: object, m: int) -> F32:
     return box
 
 
-def _check_keypoints(value: object) -> dict[int, F32]:
+def _check_keypoints(value: object, cls: I64) -> dict[int, F32]:
     if not isinstance(value, dict):
         raise fail("schema", "frame.kp", f"expected dict, got {type(value).__name__}")
     if len(value) > MAX_KEYPOINT_SETS:
@@ -175,29 +178,36 @@ def _check_keypoints(value: object) -> dict[int, F32]:
             "size", "frame.kp", f"expected at most {MAX_KEYPOINT_SETS} sets, got {len(value)}"
         )
     out: dict[int, F32] = {}
-    for human, kp in value.items():
-        if not is_int(human):
-            raise fail("schema", "frame.kp", f"expected int human ids, got {type(human).__name__}")
-        h = check_int(human, "frame.kp.human", 0, MAX_HUMAN_ID)
-        arr = check_f32(kp, f"frame.kp[{h}]", _KP_SHAPE)
+    for det, kp in value.items():
+        if not is_int(det):
+            raise fail("schema", "frame.kp", f"expected int det rows, got {type(det).__name__}")
+        d = check_int(det, "frame.kp.det", 0, max(len(cls) - 1, 0))
+        if len(cls) == 0 or int(cls[d]) != PERSON_CLASS:
+            got = "no detections" if len(cls) == 0 else f"class {int(cls[d])}"
+            raise fail("range", "frame.kp.det", f"expected the row of a person (class 0), "
+                       f"got row {d} ({got})")
+        arr = check_f32(kp, f"frame.kp[{d}]", _KP_SHAPE)
         conf = arr[:, 2]
         if ((conf < 0) | (conf > 1)).any():
             j = int(np.argmax((conf < 0) | (conf > 1)))
-            raise fail("range", f"frame.kp[{h}]", f"expected conf in [0, 1], got {conf[j]} at {j}")
-        out[h] = arr
-    return out
+            raise fail("range", f"frame.kp[{d}]", f"expected conf in [0, 1], got {conf[j]} at {j}")
+        out[d] = arr
+    return dict(sorted(out.items()))
 
 
 def _keypoints_from_wire(items: list[Any]) -> dict[int, F32]:
     out: dict[int, F32] = {}
+    last: int | None = None
     for i, item in enumerate(items):
         where = f"frame.kp[{i}]"
         m = as_map(item, where)
         expect_keys(m, where, _KP_KEYS)
-        human = get_int(m, "human", where)
-        if human in out:
-            raise fail("range", f"{where}.human", f"expected distinct human ids, got {human} twice")
-        out[human] = get_f32(m, "kp", where, _KP_SHAPE)
+        det = get_int(m, "det", where)
+        if last is not None and det <= last:
+            raise fail("range", f"{where}.det",
+                       f"expected distinct, increasing det rows, got {det} after {last}")
+        last = det
+        out[det] = get_f32(m, "kp", where, _KP_SHAPE)
     return out
 
 

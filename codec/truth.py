@@ -1,6 +1,8 @@
 """TruthMsg: the simulator's ground truth for one frame (for scoring only).
 
-Key: swarm/<fleet>/sim/truth. `robot` is always "sim".
+Key: swarm/<fleet>/sim/truth. `robot` is always "sim". `views` (schema version 2) names the
+true worker of each person detection of each robot's frame, so that a scorer can tell which
+worker a robot's anonymous detection was.
 """
 
 from __future__ import annotations
@@ -11,10 +13,12 @@ from typing import Any, ClassVar
 import numpy as np
 
 from codec.base import WireMessage, WireValue
-from codec.check import F32, I64, check_f32, check_i64, check_int
+from codec.check import F32, I64, check_f32, check_i64, check_id, check_int
 from codec.constants import (
+    MAX_DETECTIONS,
     MAX_FUTURE,
     MAX_HUMAN_ID,
+    MAX_ROBOTS,
     MAX_TRUTH_HUMANS,
     NUM_ACTIONS,
     POS_DIMS,
@@ -36,9 +40,11 @@ from codec.wire import (
     open_message,
 )
 
-_KEYS = ("v", "robot", "frame", "ts", "humans")
+_KEYS = ("v", "robot", "frame", "ts", "humans", "views")
 _HUMAN_KEYS = ("human", "pos", "label", "future")
 _HUMAN_WHERE = "truth.human"
+_VIEW_KEYS = ("robot", "det", "human")
+_VIEW_WHERE = "truth.view"
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -69,14 +75,40 @@ class TruthHuman(WireValue):
 
 
 @dataclass(frozen=True, slots=True, eq=False)
+class TruthView(WireValue):
+    """Which worker each person detection of `robot`'s frame is: `det` (int64, strictly
+    increasing row indices into that frame's detections) and `human` (the true worker id of
+    each, aligned with `det`)."""
+
+    robot: str
+    det: I64 = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    human: I64 = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    def __post_init__(self) -> None:
+        w = _VIEW_WHERE
+        self._set("robot", check_id(self.robot, f"{w}.robot"))
+        det = check_i64(self.det, f"{w}.det", 0, MAX_DETECTIONS - 1, max_len=MAX_DETECTIONS)
+        if det.size > 1 and not bool((det[1:] > det[:-1]).all()):
+            raise fail("range", f"{w}.det",
+                       f"expected increasing, distinct rows, got {det.tolist()}")
+        self._set("det", det)
+        self._set("human", check_i64(self.human, f"{w}.human", 0, MAX_HUMAN_ID, length=len(det)))
+
+    def to_wire(self) -> dict[str, Any]:
+        return {"robot": self.robot, "det": self.det.tolist(), "human": self.human.tolist()}
+
+
+@dataclass(frozen=True, slots=True, eq=False)
 class TruthMsg(WireMessage):
-    """Ground truth of every human in the scene at `frame` (distinct human ids)."""
+    """Ground truth of every human in the scene at `frame` (distinct human ids) and, per robot
+    (distinct robots, at most MAX_ROBOTS), the true worker of each of its person detections."""
 
     KIND: ClassVar[str] = "truth"
 
     frame: int
     ts: float
     humans: tuple[TruthHuman, ...] = ()
+    views: tuple[TruthView, ...] = ()
     robot: str = field(default=TRUTH_ROBOT, kw_only=True)
     v: int = field(default=SCHEMA_VERSION, kw_only=True)
 
@@ -105,13 +137,30 @@ class TruthMsg(WireMessage):
         if len(set(ids)) != len(ids):
             raise fail("range", "truth.humans", f"expected distinct human ids, got {ids}")
         self._set("humans", tuple(self.humans))
+        self._set("views", _check_views(self.views))
 
     def by_human(self) -> dict[int, TruthHuman]:
         """The humans keyed by id."""
         return {h.human: h for h in self.humans}
 
     def to_wire(self) -> dict[str, Any]:
-        return {**self.header(), "humans": [h.to_wire() for h in self.humans]}
+        return {**self.header(), "humans": [h.to_wire() for h in self.humans],
+                "views": [v.to_wire() for v in self.views]}
+
+
+def _check_views(views: object) -> tuple[TruthView, ...]:
+    if not isinstance(views, list | tuple):
+        raise fail("schema", "truth.views",
+                   f"expected a sequence of TruthView, got {type(views).__name__}")
+    if len(views) > MAX_ROBOTS:
+        raise fail("size", "truth.views", f"expected at most {MAX_ROBOTS} views, got {len(views)}")
+    for i, v in enumerate(views):
+        if not isinstance(v, TruthView):
+            raise fail("schema", f"truth.views[{i}]", f"expected TruthView, got {type(v).__name__}")
+    robots = [v.robot for v in views]
+    if len(set(robots)) != len(robots):
+        raise fail("range", "truth.views", f"expected distinct robots, got {robots}")
+    return tuple(views)
 
 
 def _human_from_map(value: object, where: str) -> TruthHuman:
@@ -128,14 +177,29 @@ def _human_from_map(value: object, where: str) -> TruthHuman:
         raise err.relocated(_HUMAN_WHERE, where) from None
 
 
+def _view_from_map(value: object, where: str) -> TruthView:
+    m = as_map(value, where)
+    expect_keys(m, where, _VIEW_KEYS)
+    try:
+        return TruthView(
+            robot=get_str(m, "robot", where),
+            det=get_int_array(m, "det", where, MAX_DETECTIONS),
+            human=get_int_array(m, "human", where, MAX_DETECTIONS),
+        )
+    except CodecError as err:
+        raise err.relocated(_VIEW_WHERE, where) from None
+
+
 def _from_map(m: dict[Any, Any]) -> TruthMsg:
     w = "truth"
     open_message(m, w, _KEYS)
     humans = get_array(m, "humans", w, MAX_TRUTH_HUMANS)
+    views = get_array(m, "views", w, MAX_ROBOTS)
     return TruthMsg(
         frame=get_int(m, "frame", w),
         ts=get_float(m, "ts", w),
         humans=tuple(_human_from_map(h, f"{w}.humans[{i}]") for i, h in enumerate(humans)),
+        views=tuple(_view_from_map(v, f"{w}.views[{i}]") for i, v in enumerate(views)),
         robot=get_str(m, "robot", w),
         v=m["v"],
     )

@@ -64,7 +64,7 @@ def measure_codec(args: argparse.Namespace) -> dict[str, Any]:
                           conf=np.full(m, 0.9, np.float32),
                           track=np.array([1] + [-1] * (m - 1), np.int64),
                           color=np.full((m, 3), 0.5, np.float32),
-                          kp={1: np.full((17, 3), 0.5, np.float32)}, vis=0.5),
+                          kp={0: np.full((17, 3), 0.5, np.float32)}, vis=0.5),
     }
     enc: dict[str, list[float]] = {}
     dec: dict[str, list[float]] = {}

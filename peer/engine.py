@@ -31,7 +31,6 @@ from codec import (
     DecisionMsg,
     EmbeddingMsg,
     Message,
-    SeenMsg,
     VoteMsg,
     decode_sample,
     parse_key,
@@ -44,7 +43,9 @@ from peer.gather import EMB, SEEN, VOTE, FrameGather, Round
 from peer.logs import EventLog
 from peer.membership import Membership
 from peer.perception import OwnVote, Perception
+from peer.seen import seen_msg
 from swarm.consensus import SimpleVote, consensus
+from swarm.observation import FrameObservation
 
 log = logging.getLogger("peer.engine")
 
@@ -93,6 +94,7 @@ class Engine:
         self._frame_ts: dict[int, float] = {}
         self._ready_ms: dict[int, float] = {}  # frame publication -> own embeddings sent
         self._rx_ms: dict[int, float] = {}  # frame publication -> frame taken in
+        self._born: dict[int, int] = {}  # human id -> first frame we saw it (seen.born)
 
     # -- inputs ------------------------------------------------------------------------------
     def on_liveliness(self, key: str, alive: bool) -> None:
@@ -168,7 +170,7 @@ class Engine:
                 self._ready_ms.pop(old, None)
                 self._rx_ms.pop(old, None)
         obs = observation_from_msg(msg)
-        self._announce(f, obs.humans())
+        self._announce(f, obs)
         try:
             embs = self.perception.embed(obs)
         except Exception:
@@ -190,11 +192,10 @@ class Engine:
         self.gather.start(f, {int(h) for h in embs}, set(self.membership.peers()), now)
         self._run_steps(now)
 
-    def _announce(self, frame: int, humans: list[int]) -> None:
+    def _announce(self, frame: int, obs: FrameObservation) -> None:
         """Tell the others at once which humans we see (so they know what not to wait for)."""
         try:
-            self._send(SeenMsg(robot=self.me, frame=frame, ts=self.wall(),
-                               humans=sorted({int(h) for h in humans if h >= 0})))
+            self._send(seen_msg(self.me, obs, self.wall(), self._born))
         except CodecError as exc:  # e.g. more humans than the wire allows: the others fall back
             self.errors += 1
             log.error("%s: seen message of frame %d invalid: %s", self.me, frame, exc)
@@ -217,6 +218,7 @@ class Engine:
         self._frame_ts.clear()
         self._ready_ms.clear()
         self._rx_ms.clear()
+        self._born.clear()
         self.modes.clear()
         self.last_frame = None
 

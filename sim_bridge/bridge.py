@@ -25,7 +25,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from codec import FrameMsg, TruthHuman, TruthMsg, alive_sub, encode, frame_key, truth_key
+from codec import (
+    FrameMsg,
+    TruthHuman,
+    TruthMsg,
+    TruthView,
+    alive_sub,
+    encode,
+    frame_key,
+    truth_key,
+)
 from swarm.observation import FrameObservation
 
 log = logging.getLogger("sim_bridge")
@@ -34,7 +43,11 @@ DEFAULT_LOOKAHEAD = 10
 
 
 def frame_msg(obs: FrameObservation, ts: float | None = None) -> FrameMsg:
-    """The wire message of one robot's observation (``ts``: publication time, unix s)."""
+    """The wire message of one robot's observation (``ts``: publication time, unix s).
+
+    Keypoints travel keyed by the row of their person detection: the observation keys them
+    by that row's track id, which the row's ``tracks`` entry names.
+    """
     return FrameMsg(
         robot=obs.robot,
         frame=int(obs.frame),
@@ -47,14 +60,40 @@ def frame_msg(obs: FrameObservation, ts: float | None = None) -> FrameMsg:
         conf=np.clip(np.asarray(obs.confs, dtype=np.float32), 0.0, 1.0),
         track=np.asarray(obs.tracks, dtype=np.int64),
         color=np.clip(np.asarray(obs.colors, dtype=np.float32).reshape(-1, 3), 0.0, 1.0),
-        kp={int(h): np.asarray(k, dtype=np.float32) for h, k in obs.keypoints.items()},
+        kp=keypoints_by_row(obs),
         vis=float(np.clip(obs.visibility, 0.0, 1.0)),
     )
 
 
+def keypoints_by_row(obs: FrameObservation) -> dict[int, np.ndarray]:
+    """{row of a person detection: its (17, 3) keypoints}: the row whose track the keypoints
+    are keyed by (the first such person row if a track repeats)."""
+    out: dict[int, np.ndarray] = {}
+    rows = np.flatnonzero(np.asarray(obs.classes) == 0)
+    for key, kp in obs.keypoints.items():
+        hit = rows[np.asarray(obs.tracks)[rows] == int(key)]
+        if len(hit):
+            out[int(hit[0])] = np.asarray(kp, dtype=np.float32)
+        else:
+            log.warning("%s frame %d: keypoints of track %s match no person row: dropped",
+                        obs.robot, obs.frame, key)
+    return dict(sorted(out.items()))
+
+
+def truth_views(robots: list[str], det_truth: list[np.ndarray]) -> tuple[TruthView, ...]:
+    """Per robot, the true worker of each person detection row (``WorldFrame.det_truth``)."""
+    views = []
+    for robot, truth in zip(robots, det_truth, strict=True):
+        rows = np.flatnonzero(np.asarray(truth) >= 0)
+        views.append(TruthView(robot=robot, det=rows.astype(np.int64),
+                               human=np.asarray(truth, dtype=np.int64)[rows]))
+    return tuple(views)
+
+
 def truth_msg(frame: int, humans: list, future: dict[int, list[int]] | None = None,
-              ts: float | None = None) -> TruthMsg:
-    """Ground truth of one frame from the world's HumanState list."""
+              ts: float | None = None, views: tuple[TruthView, ...] = ()) -> TruthMsg:
+    """Ground truth of one frame from the world's HumanState list (and the per-robot views
+    of ``truth_views``)."""
     future = future or {}
     return TruthMsg(
         frame=int(frame),
@@ -64,6 +103,7 @@ def truth_msg(frame: int, humans: list, future: dict[int, list[int]] | None = No
                        label=int(h.label),
                        future=np.asarray(future.get(int(h.id), []), dtype=np.int64))
             for h in humans),
+        views=tuple(views),
     )
 
 
@@ -203,7 +243,8 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
         msgs = [frame_msg(obs, ts=0.0) for obs in wf.observations]
         for m in msgs:
             pubs[m.robot].put(encode(m, ts=time.time()))
-        truth_pub.put(encode(truth_msg(wf.frame, wf.humans, future)))
+        views = truth_views([o.robot for o in wf.observations], wf.det_truth)
+        truth_pub.put(encode(truth_msg(wf.frame, wf.humans, future, views=views)))
         published += 1
         if saver is not None:
             saver.offer(wf)

@@ -18,6 +18,7 @@ from codec import (
     SeenMsg,
     TruthHuman,
     TruthMsg,
+    TruthView,
     VoteMsg,
     mode_name,
 )
@@ -56,13 +57,17 @@ def keypoint_sets(draw: st.DrawFn) -> np.ndarray:
 @st.composite
 def frame_msgs(draw: st.DrawFn, max_detections: int = 8) -> FrameMsg:
     m = draw(st.integers(0, max_detections))
+    # Persons are common, so that keypoints (keyed by person rows) get drawn often.
+    cls_values = st.one_of(st.just(0), st.integers(0, 255))
     raw = draw(f32s((m, 4), -1e4, 1e4))
     box = np.stack(
         [np.minimum(raw[:, 0], raw[:, 2]), np.minimum(raw[:, 1], raw[:, 3]),
          np.maximum(raw[:, 0], raw[:, 2]), np.maximum(raw[:, 1], raw[:, 3])],
         axis=1,
     ).reshape(m, 4)
-    kp_ids = draw(st.lists(humans, max_size=3, unique=True))
+    cls = draw(st.lists(cls_values, min_size=m, max_size=m))
+    persons = [i for i, c in enumerate(cls) if c == 0]
+    kp_rows = draw(st.lists(st.sampled_from(persons), max_size=3, unique=True)) if persons else []
     return FrameMsg(
         robot=draw(ids),
         frame=draw(frames),
@@ -70,19 +75,27 @@ def frame_msgs(draw: st.DrawFn, max_detections: int = 8) -> FrameMsg:
         t=draw(st.floats(0.0, 1e7)),
         pose=draw(f32s(3, -1e3, 1e3)),
         cam=draw(cameras()),
-        cls=draw(st.lists(st.integers(0, 255), min_size=m, max_size=m)),
+        cls=cls,
         box=box,
         conf=draw(f32s(m, 0.0, 1.0)),
         track=draw(st.lists(st.integers(-1, MAX_HUMAN_ID), min_size=m, max_size=m)),
         color=draw(f32s((m, 3), 0.0, 1.0)),
-        kp={h: draw(keypoint_sets()) for h in kp_ids},
+        kp={d: draw(keypoint_sets()) for d in kp_rows},
         vis=draw(units),
     )
 
 
 @st.composite
+def truth_views(draw: st.DrawFn) -> TruthView:
+    rows = sorted(draw(st.lists(st.integers(0, MAX_DETECTIONS - 1), max_size=6, unique=True)))
+    return TruthView(robot=draw(ids), det=rows,
+                     human=draw(st.lists(humans, min_size=len(rows), max_size=len(rows))))
+
+
+@st.composite
 def truth_msgs(draw: st.DrawFn) -> TruthMsg:
     hids = draw(st.lists(humans, max_size=5, unique=True))
+    views = draw(st.lists(truth_views(), max_size=4, unique_by=lambda v: v.robot))
     return TruthMsg(
         frame=draw(frames),
         ts=draw(stamps),
@@ -95,6 +108,7 @@ def truth_msgs(draw: st.DrawFn) -> TruthMsg:
             )
             for h in hids
         ),
+        views=tuple(views),
     )
 
 
@@ -134,7 +148,15 @@ def decision_msgs(draw: st.DrawFn) -> DecisionMsg:
 @st.composite
 def seen_msgs(draw: st.DrawFn) -> SeenMsg:
     hs = draw(st.lists(humans, max_size=MAX_DETECTIONS // 16, unique=True))
-    return SeenMsg(robot=draw(ids), frame=draw(frames), ts=draw(stamps), humans=sorted(hs))
+    k = len(hs)
+    return SeenMsg(
+        robot=draw(ids), frame=draw(frames), ts=draw(stamps), humans=sorted(hs),
+        det=draw(st.lists(st.integers(0, MAX_DETECTIONS - 1), min_size=k, max_size=k,
+                          unique=True)),
+        pos=draw(f32s((k, 2), -1e3, 1e3)), vel=draw(f32s((k, 2), -10.0, 10.0)),
+        std=draw(f32s(k, 0.0009765625, 10.0)), app=draw(f32s((k, 3), 0.0, 1.0)),
+        born=draw(st.lists(frames, min_size=k, max_size=k)),
+    )
 
 
 MESSAGES = {
@@ -154,7 +176,7 @@ FIELDS: dict[str, dict[str, str]] = {
         **_HEADER, "t": "float", "pose": "bin", "cam": "bin", "cls": "ints", "box": "bin",
         "conf": "bin", "track": "ints", "color": "bin", "kp": "maps", "vis": "float",
     },
-    "truth": {**_HEADER, "humans": "maps"},
+    "truth": {**_HEADER, "humans": "maps", "views": "maps"},
     "embedding": {**_HEADER, "human": "int", "emb": "bin", "vis": "float"},
     "vote": {
         **_HEADER, "human": "int", "pred": "int", "conf": "float", "vis": "float",
@@ -164,7 +186,10 @@ FIELDS: dict[str, dict[str, str]] = {
         **_HEADER, "human": "int", "pred": "int", "mode": "str", "n": "int",
         "voters": "strs", "weights": "bin",
     },
-    "seen": {**_HEADER, "humans": "ints"},
+    "seen": {
+        **_HEADER, "humans": "ints", "det": "ints", "pos": "bin", "vel": "bin", "std": "bin",
+        "app": "bin", "born": "ints",
+    },
 }
 
 # Values of the wrong msgpack type for each wire type.

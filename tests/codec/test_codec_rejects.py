@@ -17,6 +17,7 @@ from codec import (
     EMBEDDING_DIM,
     MAX_PAYLOAD_BYTES,
     REASONS,
+    SCHEMA_VERSION,
     CodecError,
     DecisionMsg,
     EmbeddingMsg,
@@ -24,6 +25,7 @@ from codec import (
     SeenMsg,
     TruthHuman,
     TruthMsg,
+    TruthView,
     VoteMsg,
     decode,
     decode_embedding,
@@ -59,7 +61,7 @@ def frame_map() -> dict[str, Any]:
     return wire(FrameMsg(
         robot="r1", frame=0, ts=0.0, t=0.0, pose=[0, 0, 0], cam=CAM, cls=[0, 1],
         box=[[0, 0, 1, 1], [2, 2, 3, 3]], conf=[0.5, 0.5], track=[4, -1],
-        color=np.zeros((2, 3)), kp={4: np.zeros((17, 3))}, vis=0.5,
+        color=np.zeros((2, 3)), kp={0: np.zeros((17, 3))}, vis=0.5,
     ))
 
 
@@ -97,7 +99,8 @@ def mutations(draw: st.DrawFn) -> tuple[str, dict[str, Any], str]:
         m[name] = draw(st.sampled_from(WRONG_TYPES[wtype]))
         return kind, m, "schema"
     if op == "version":
-        m[name] = draw(st.sampled_from([0, 2, 99, -1, 2**40]))
+        m[name] = draw(st.sampled_from([0, SCHEMA_VERSION - 1, SCHEMA_VERSION + 1, 99, -1,
+                                        2**40]))
         return kind, m, "version"
     if op == "nonfinite":
         m[name] = draw(st.sampled_from([math.nan, math.inf, -math.inf]))
@@ -138,7 +141,9 @@ def test_mutated_payload_rejected_with_reason(case: tuple[str, dict[str, Any], s
         ("robot", "r" * 33, "range", "embedding.robot"),
         ("robot", "r1\n", "range", "embedding.robot"),
         ("robot", "r/1", "range", "embedding.robot"),
-        ("v", 2, "version", "embedding.v: expected schema version 1, got 2"),
+        ("v", SCHEMA_VERSION + 1, "version", f"embedding.v: expected schema version "
+         f"{SCHEMA_VERSION}, got {SCHEMA_VERSION + 1}"),
+        ("v", 1, "version", f"embedding.v: expected schema version {SCHEMA_VERSION}, got 1"),
         ("v", True, "schema", "embedding.v: expected int, got bool"),
         ("v", 1.0, "schema", "embedding.v: expected int, got float"),
         ("human", True, "schema", "embedding.human: expected int, got bool"),
@@ -159,7 +164,7 @@ def test_embedding_field_errors(field: str, value: object, reason: str, text: st
 
 
 def test_wrong_version_reported_before_other_problems() -> None:
-    err = reject("embedding", {"v": 2, "something": "else"})
+    err = reject("embedding", {"v": SCHEMA_VERSION + 1, "something": "else"})
     assert err.reason == "version"
 
 
@@ -244,16 +249,21 @@ def test_unknown_kind() -> None:
          "frame.cam.mount_height_m"),
         ("pose", struct.pack("<3f", 0, math.inf, 0), "nonfinite", "frame.pose"),
         ("t", -1.0, "range", "frame.t"),
-        ("kp", [{"human": 4, "kp": b"\0" * 200}], "size", "frame.kp[0].kp: expected 204 bytes"),
-        ("kp", [{"human": 4}], "schema", "frame.kp[0]: missing key(s) ['kp']"),
-        ("kp", [{"human": 4, "kp": b"\0" * 204, "x": 1}], "schema", "frame.kp[0]: unknown"),
-        ("kp", [{"human": -4, "kp": b"\0" * 204}], "range", "frame.kp.human"),
-        ("kp", [{"human": 4, "kp": b"\0" * 204}, {"human": 4, "kp": b"\0" * 204}], "range",
-         "frame.kp[1].human: expected distinct human ids"),
-        ("kp", [{"human": h, "kp": b"\0" * 204} for h in range(17)], "size", "frame.kp"),
-        ("kp", [{"human": 4, "kp": struct.pack("<51f", *([0.0] * 50 + [2.0]))}], "range",
-         "frame.kp[4]: expected conf in [0, 1]"),
-        ("kp", [{"human": 4, "kp": nan_bin(b"\0" * 204)}], "nonfinite", "frame.kp[4]"),
+        ("kp", [{"det": 0, "kp": b"\0" * 200}], "size", "frame.kp[0].kp: expected 204 bytes"),
+        ("kp", [{"det": 0}], "schema", "frame.kp[0]: missing key(s) ['kp']"),
+        ("kp", [{"det": 0, "kp": b"\0" * 204, "x": 1}], "schema", "frame.kp[0]: unknown"),
+        ("kp", [{"human": 0, "kp": b"\0" * 204}], "schema", "frame.kp[0]: missing key(s) ['det']"),
+        ("kp", [{"det": -1, "kp": b"\0" * 204}], "range", "frame.kp.det"),
+        ("kp", [{"det": 2, "kp": b"\0" * 204}], "range", "frame.kp.det: expected int in [0, 1]"),
+        ("kp", [{"det": 1, "kp": b"\0" * 204}], "range",
+         "frame.kp.det: expected the row of a person (class 0), got row 1 (class 1)"),
+        ("kp", [{"det": True, "kp": b"\0" * 204}], "schema", "frame.kp[0].det: expected int"),
+        ("kp", [{"det": 0, "kp": b"\0" * 204}, {"det": 0, "kp": b"\0" * 204}], "range",
+         "frame.kp[1].det: expected distinct, increasing det rows, got 0 after 0"),
+        ("kp", [{"det": h, "kp": b"\0" * 204} for h in range(17)], "size", "frame.kp"),
+        ("kp", [{"det": 0, "kp": struct.pack("<51f", *([0.0] * 50 + [2.0]))}], "range",
+         "frame.kp[0]: expected conf in [0, 1]"),
+        ("kp", [{"det": 0, "kp": nan_bin(b"\0" * 204)}], "nonfinite", "frame.kp[0]"),
     ],
 )
 def test_frame_field_errors(field: str, value: object, reason: str, text: str) -> None:
@@ -268,7 +278,7 @@ def truth_map() -> dict[str, Any]:
     return wire(TruthMsg(frame=1, ts=1.0, humans=(
         TruthHuman(human=1, pos=[0, 0], label=0, future=[1, 2]),
         TruthHuman(human=2, pos=[1, 1], label=3),
-    )))
+    ), views=(TruthView(robot="r1", det=[0, 3], human=[2, 1]), TruthView(robot="r2"))))
 
 
 @pytest.mark.parametrize(
@@ -286,6 +296,20 @@ def truth_map() -> dict[str, Any]:
         (lambda m: m["humans"][0].pop("label"), "schema", "truth.humans[0]: missing"),
         (lambda m: m["humans"].append(3), "schema", "truth.humans[2]: expected map"),
         (lambda m: m.update(humans=[m["humans"][0]] * 65), "size", "truth.humans"),
+        (lambda m: m["views"][0].update(det=[2, 1]), "range",
+         "truth.views[0].det: expected increasing, distinct rows"),
+        (lambda m: m["views"][0].update(det=[1, 1]), "range", "truth.views[0].det"),
+        (lambda m: m["views"][0].update(det=[256], human=[1]), "range",
+         "truth.views[0].det[0]: expected int in [0, 255]"),
+        (lambda m: m["views"][0].update(human=[1]), "size",
+         "truth.views[0].human: expected 2 ints, got 1"),
+        (lambda m: m["views"][0].update(human=[1, -1]), "range", "truth.views[0].human[1]"),
+        (lambda m: m["views"][0].update(robot="bad id"), "range", "truth.views[0].robot"),
+        (lambda m: m["views"][1].update(robot="r1"), "range", "expected distinct robots"),
+        (lambda m: m["views"][0].pop("human"), "schema", "truth.views[0]: missing"),
+        (lambda m: m["views"].append(3), "schema", "truth.views[2]: expected map"),
+        (lambda m: m.update(views=[m["views"][0]] * 257), "size", "truth.views"),
+        (lambda m: m.pop("views"), "schema", "truth: missing key(s) ['views']"),
     ],
 )
 def test_truth_errors(mutate: Any, reason: str, text: str) -> None:
@@ -335,19 +359,28 @@ def test_vote_decision_errors(kind: str, field: str, value: object, reason: str,
     assert text in str(err), str(err)
 
 
+def seen3(**kw: Any) -> SeenMsg:
+    """A seen message of three humans; ``kw`` replaces fields."""
+    fields: dict[str, Any] = {
+        "robot": "r2", "frame": 9, "ts": 1.0, "humans": [1, 4, 7], "det": [0, 2, 5],
+        "pos": [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]], "vel": np.zeros((3, 2)),
+        "std": [0.2, 0.3, 0.4], "app": np.full((3, 3), 0.5), "born": [0, 3, 9]}
+    return SeenMsg(**{**fields, **kw})
+
+
 def seen_map() -> dict[str, Any]:
-    return wire(SeenMsg(robot="r2", frame=9, ts=1.0, humans=[1, 4, 7]))
+    return wire(seen3())
 
 
 @pytest.mark.parametrize(
     ("value", "reason", "text"),
     [
-        ([4, 1], "range", "seen.humans: expected sorted, distinct human ids, got [4, 1]"),
-        ([1, 1], "range", "sorted, distinct"),
-        ([-1, 2], "range", "seen.humans[0]: expected int in [0, 2147483647], got -1"),
-        ([1, 2**31], "range", "seen.humans[1]"),
-        ([1, True], "schema", "seen.humans[1]: expected int, got bool"),
-        ([1, 2.0], "schema", "seen.humans[1]: expected int, got float"),
+        ([4, 1, 7], "range", "seen.humans: expected sorted, distinct human ids, got [4, 1, 7]"),
+        ([1, 1, 7], "range", "sorted, distinct"),
+        ([-1, 2, 7], "range", "seen.humans[0]: expected int in [0, 2147483647], got -1"),
+        ([1, 2**31, 7], "range", "seen.humans[1]"),
+        ([1, True, 7], "schema", "seen.humans[1]: expected int, got bool"),
+        ([1, 2.0, 7], "schema", "seen.humans[1]: expected int, got float"),
         (list(range(257)), "size", "seen.humans: expected at most 256 items, got 257"),
         (b"\x01", "schema", "seen.humans: expected array, got bin"),
         (None, "schema", "seen.humans: expected array, got nil"),
@@ -361,15 +394,61 @@ def test_seen_errors(value: object, reason: str, text: str) -> None:
     assert text in str(err), str(err)
 
 
+@pytest.mark.parametrize(
+    ("field", "value", "reason", "text"),
+    [
+        ("det", [0, 2], "size", "seen.det: expected 3 ints, got 2"),
+        ("det", [0, 2, 2], "range", "seen.det: expected distinct detection rows"),
+        ("det", [0, 2, 256], "range", "seen.det[2]: expected int in [0, 255]"),
+        ("det", [0, 2, -1], "range", "seen.det[2]"),
+        ("det", [0, 2, 1.0], "schema", "seen.det[2]: expected int, got float"),
+        ("pos", struct.pack("<5f", *range(5)), "size", "seen.pos: expected 24 bytes"),
+        ("pos", nan_bin(struct.pack("<6f", *range(6))), "nonfinite", "seen.pos"),
+        ("vel", struct.pack("<6f", 0, 0, 0, math.inf, 0, 0), "nonfinite", "seen.vel"),
+        ("vel", [0.0] * 6, "schema", "seen.vel: expected bin, got array"),
+        ("std", struct.pack("<3f", 0.2, 0.0, 0.3), "range", "seen.std: expected values > 0"),
+        ("std", struct.pack("<3f", 0.2, -1.0, 0.3), "range", "seen.std"),
+        ("std", struct.pack("<2f", 0.2, 0.3), "size", "seen.std: expected 12 bytes"),
+        ("app", struct.pack("<9f", *([0.5] * 8 + [1.5])), "range", "seen.app: expected values"),
+        ("app", struct.pack("<6f", *([0.5] * 6)), "size", "seen.app: expected 36 bytes"),
+        ("born", [0, 3], "size", "seen.born: expected 3 ints, got 2"),
+        ("born", [0, 3, -1], "range", "seen.born[2]"),
+        ("born", [0, 3, 2**64 - 1], "range", "seen.born[2]"),
+    ],
+)
+def test_seen_association_field_errors(field: str, value: object, reason: str, text: str) -> None:
+    m = seen_map()
+    m[field] = value
+    err = reject("seen", m)
+    assert err.reason == reason, str(err)
+    assert text in str(err), str(err)
+
+
+def test_seen_fields_follow_humans() -> None:
+    """Extra humans without their fields, or fields of nobody, are size errors."""
+    m = seen_map()
+    m["humans"] = [1, 4, 7, 9]
+    assert reject("seen", m).reason == "size"
+    with pytest.raises(CodecError) as info:
+        SeenMsg(robot="r1", frame=0, ts=0.0, humans=[3])
+    assert info.value.reason == "size" and "seen.det" in str(info.value)
+    with pytest.raises(CodecError) as info:
+        seen3(pos=np.zeros(6))
+    assert info.value.reason == "size" and "seen.pos: expected shape (3, 2)" in str(info.value)
+
+
 def test_seen_constructor_validates() -> None:
     with pytest.raises(CodecError) as info:
-        SeenMsg(robot="r1", frame=0, ts=0.0, humans=[3, 2])
+        seen3(humans=[3, 2, 1])
     assert info.value.reason == "range"
     with pytest.raises(CodecError) as info:
         SeenMsg(robot="r1", frame=0, ts=0.0, humans=np.zeros((2, 2), np.int64))
     assert info.value.reason == "size"
-    ok = SeenMsg(robot="r1", frame=0, ts=0.0, humans=np.array([2, 5], np.int32))
-    assert ok.humans.dtype == np.int64 and ok.humans.tolist() == [2, 5]
+    ok = seen3(humans=np.array([2, 5, 6], np.int32), det=np.array([1, 0, 3], np.int16))
+    assert ok.humans.dtype == np.int64 and ok.humans.tolist() == [2, 5, 6]
+    assert ok.det.dtype == np.int64 and ok.pos.dtype == np.float32 and ok.pos.shape == (3, 2)
+    empty = SeenMsg(robot="r1", frame=0, ts=0.0, humans=[])
+    assert empty.pos.shape == (0, 2) and empty.app.shape == (0, 3) and empty.born.shape == (0,)
 
 
 def test_constructors_validate() -> None:
@@ -387,7 +466,7 @@ def test_constructors_validate() -> None:
         EmbeddingMsg(robot="r1", human=np.int64(3), frame=0, ts=0.0, emb=emb, vis=np.bool_(1))
     assert info.value.reason == "schema"
     with pytest.raises(CodecError) as info:
-        EmbeddingMsg(robot="r1", human=0, frame=0, ts=0.0, emb=emb, vis=0, v=2)
+        EmbeddingMsg(robot="r1", human=0, frame=0, ts=0.0, emb=emb, vis=0, v=SCHEMA_VERSION + 1)
     assert info.value.reason == "version"
     with pytest.raises(CodecError) as info:
         TruthMsg(frame=0, ts=0.0, humans=({"human": 1},))  # type: ignore[arg-type]

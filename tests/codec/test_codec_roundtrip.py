@@ -20,6 +20,7 @@ from codec import (
     SeenMsg,
     TruthHuman,
     TruthMsg,
+    TruthView,
     VoteMsg,
     decode,
     decode_decision,
@@ -42,7 +43,7 @@ def make_frame() -> FrameMsg:
         robot="r1", frame=120, ts=1_700_000_000.25, t=12.0, pose=[1.5, -2.0, 0.75], cam=CAM,
         cls=[0, 4, 9], box=[[10, 20, 50, 200], [100, 100, 180, 160], [300, 50, 400, 220]],
         conf=[0.95, 0.7, 0.6], track=[3, -1, -1], color=rng.random((3, 3)),
-        kp={3: np.column_stack([rng.random((NUM_KEYPOINTS, 2)) * 640,
+        kp={0: np.column_stack([rng.random((NUM_KEYPOINTS, 2)) * 640,
                                 rng.random(NUM_KEYPOINTS)])},
         vis=0.42,
     )
@@ -55,13 +56,15 @@ def make_all() -> list[codec.Message]:
         TruthMsg(frame=120, ts=1.0, humans=(
             TruthHuman(human=3, pos=[4.0, 5.5], label=2, future=[2, 2, 3]),
             TruthHuman(human=7, pos=[0.0, 1.0], label=0),
-        )),
+        ), views=(TruthView(robot="r1", det=[0], human=[3]), TruthView(robot="r2"))),
         EmbeddingMsg(robot="r2", human=3, frame=120, ts=2.0, emb=emb, vis=0.5),
         VoteMsg(robot="r2", human=3, frame=120, ts=2.0, pred=1, conf=0.8, vis=0.5,
                 mode="collective-3", probs=[0.1, 0.8, 0.05, 0.05]),
         DecisionMsg(robot="r2", human=3, frame=120, ts=2.0, pred=1, mode="ego", n=2,
                     voters=("r1", "r2"), weights=[0.0, 1.5, 0.5, 0.0]),
-        SeenMsg(robot="r2", frame=120, ts=2.0, humans=[3, 7]),
+        SeenMsg(robot="r2", frame=120, ts=2.0, humans=[3, 7], det=[4, 1],
+                pos=[[1.5, -2.0], [7.25, 3.0]], vel=[[0.5, 0.0], [-1.0, 0.25]], std=[0.2, 0.5],
+                app=[[0.9, 0.8, 0.1], [0.1, 0.2, 0.8]], born=[12, 100]),
         SeenMsg(robot="r3", frame=120, ts=2.0, humans=[]),
     ]
 
@@ -89,7 +92,7 @@ def test_arrays_are_float32_and_int64_copies() -> None:
     assert isinstance(msg.vis, float)
     f = make_frame()
     assert f.cls.dtype == np.int64 and f.track.dtype == np.int64
-    assert f.box.shape == (3, 4) and f.kp[3].shape == (NUM_KEYPOINTS, 3)
+    assert f.box.shape == (3, 4) and f.kp[0].shape == (NUM_KEYPOINTS, 3)
     decoded = decode_frame(encode(f))
     assert decoded.box.flags.writeable  # an owned copy, not a view on the payload
 
@@ -111,8 +114,9 @@ def test_max_size_frame_fits() -> None:
     m = codec.MAX_DETECTIONS
     msg = FrameMsg(
         robot="r" * 32, frame=2**63 - 1, ts=1e9, t=1e6, pose=[0, 0, 0], cam=CAM,
-        cls=[1] * m, box=np.tile([0, 0, 1, 1], (m, 1)), conf=np.ones(m), track=[-1] * m,
-        color=np.zeros((m, 3)), kp={h: np.zeros((NUM_KEYPOINTS, 3)) for h in range(16)},
+        cls=[0] * 16 + [1] * (m - 16), box=np.tile([0, 0, 1, 1], (m, 1)), conf=np.ones(m),
+        track=[-1] * m,
+        color=np.zeros((m, 3)), kp={d: np.zeros((NUM_KEYPOINTS, 3)) for d in range(16)},
         vis=1.0,
     )
     payload = encode(msg)
@@ -136,13 +140,38 @@ def test_truth_defaults() -> None:
     assert make_all()[1].by_human()[7].future.shape == (0,)
 
 
-def test_seen_on_the_wire_is_a_plain_int_array() -> None:
+def test_seen_on_the_wire() -> None:
     msg = make_all()[5]
     m = msgpack.unpackb(encode(msg), raw=False)
-    assert m == {"v": 1, "robot": "r2", "frame": 120, "ts": 2.0, "humans": [3, 7]}
+    assert set(m) == {"v", "robot", "frame", "ts", "humans", "det", "pos", "vel", "std", "app",
+                      "born"}
+    assert m["v"] == SCHEMA_VERSION and m["humans"] == [3, 7] and m["det"] == [4, 1]
+    assert m["born"] == [12, 100]
+    assert np.frombuffer(m["pos"], "<f4").tolist() == [1.5, -2.0, 7.25, 3.0]
+    assert len(m["vel"]) == 16 and len(m["std"]) == 8 and len(m["app"]) == 24
     assert key_of(msg, "lab") == "swarm/lab/robot/r2/seen"
     empty = decode_seen(encode(make_all()[6]))
     assert empty.humans.dtype == np.int64 and empty.humans.shape == (0,)
+    assert empty.pos.shape == (0, 2) and empty.app.shape == (0, 3)
+    e = msgpack.unpackb(encode(make_all()[6]), raw=False)
+    assert e["det"] == [] and e["pos"] == b"" and e["born"] == []
+
+
+def test_frame_keypoints_travel_by_detection_row() -> None:
+    m = msgpack.unpackb(encode(make_frame()), raw=False)
+    assert [set(k) for k in m["kp"]] == [{"det", "kp"}] and m["kp"][0]["det"] == 0
+    two = FrameMsg(robot="r1", frame=0, ts=0.0, t=0.0, pose=[0, 0, 0], cam=CAM, cls=[0, 4, 0],
+                   box=np.tile([0, 0, 1, 1], (3, 1)), conf=[1, 1, 1], track=[-1, -1, -1],
+                   color=np.zeros((3, 3)), kp={2: np.zeros((17, 3)), 0: np.ones((17, 3)) / 2})
+    w = msgpack.unpackb(encode(two), raw=False)
+    assert [k["det"] for k in w["kp"]] == [0, 2]  # increasing on the wire
+    assert list(decode_frame(encode(two)).kp) == [0, 2]
+
+
+def test_truth_views_on_the_wire() -> None:
+    m = msgpack.unpackb(encode(make_all()[1]), raw=False)
+    assert m["views"] == [{"robot": "r1", "det": [0], "human": [3]},
+                          {"robot": "r2", "det": [], "human": []}]
 
 
 def test_vote_n_robots() -> None:

@@ -19,7 +19,8 @@ def frame_msg(robot: str, frame: int, humans: list[int], ts: float | None = None
     cls = np.array([0] * len(humans) + [4], dtype=np.int64)
     box = np.tile(np.array([100, 100, 160, 300], dtype=np.float32), (m, 1))
     track = np.array([*humans, -1], dtype=np.int64)
-    kp = {h: np.full((17, 3), 0.5, dtype=np.float32) for h in humans}
+    # Keypoints by the row of their person detection (wire schema 2).
+    kp = {row: np.full((17, 3), 0.5, dtype=np.float32) for row in range(len(humans))}
     return FrameMsg(robot=robot, frame=frame, ts=time.time() if ts is None else ts,
                     t=frame / 10.0, pose=np.zeros(3, np.float32), cam=CAM, cls=cls, box=box,
                     conf=np.full(m, 0.9, np.float32), track=track,
