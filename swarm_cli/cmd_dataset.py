@@ -8,6 +8,8 @@ import logging
 import sys
 from pathlib import Path
 
+from swarm_cli.world_args import add_world_args, world_options
+
 log = logging.getLogger(__name__)
 
 
@@ -31,6 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="with --detector pixels: Gaussian blur kernel, odd px (0 = none)")
     p.add_argument("--noise", type=float, default=0.0, metavar="S",
                    help="with --detector pixels: white noise std, 8-bit intensity units")
+    add_world_args(p, ids_help="; recorded in dataset.json: episodes are always keyed by the "
+                               "true worker, with the pose noise given")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default 2)")
     p.add_argument("--out", type=Path, help="directory to write the data set to")
     p.add_argument("--preview", type=Path, help="draw the first episode top-down into this PNG")
@@ -59,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         spec = EpisodeSpec(scenario=args.scenario, robots=args.robots, humans=args.humans,
                            seconds=args.seconds, layout=args.layout, quality=args.quality,
                            detector=args.detector, blur_kernel_px=args.blur,
-                           noise_std_8bit=args.noise)
+                           noise_std_8bit=args.noise, **world_options(args).kwargs())
         if spec.detector == "pixels":
             from sim_bridge.degrade import DegradeConfig
 

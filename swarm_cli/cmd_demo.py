@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from swarm_cli.camera_args import CameraOptions, add_camera_args, camera_options
+from swarm_cli.world_args import WorldOptions, add_world_args, world_options
 
 log = logging.getLogger("swarm.demo")
 
@@ -45,6 +46,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="extra argument for every peer, e.g. --peer-arg=--deadline-ms=60")
     # Passed on to the sim bridge (the detector also to every peer: it picks its bank).
     add_camera_args(p)
+    # Oracle by default until the peers track and associate workers themselves: the summary
+    # scores each decision against the truth of the worker id it is keyed by.
+    add_world_args(p, default_ids="oracle",
+                   ids_help="; anonymous needs the peers' association to be scored")
     p.set_defaults(func=run)
 
 
@@ -55,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         cam = camera_options(args)
+        world = world_options(args)
     except ValueError as exc:
         print(f"swarm demo: {exc}", file=sys.stderr)
         return 2
@@ -76,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"swarm demo: no model bank at {default_weights_path()} "
                   "(make weights, or pass --weights)", file=sys.stderr)
             return 2
-    spec = swarm_spec(args, cam, weights)
+    spec = swarm_spec(args, cam, weights, world)
     out_lock = threading.Lock()
 
     def on_event(name: str, ev: dict) -> None:
@@ -113,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
                                          lambda s: truth_raw.append(s.payload.to_bytes()))
         print(f"peers up in {time.time() - t_start:.1f} s; sim: scenario {spec.scenario}, "
               f"{spec.humans} human(s), {spec.seconds:g} s, drop {spec.drop}, "
-              f"detector {cam.detector}", flush=True)
+              f"detector {cam.detector}, ids {world.ids}, pose noise "
+              f"{world.pose_noise_m:g} m / {world.pose_noise_deg:g} deg", flush=True)
         swarm.start_sim()
         deadline = time.monotonic() + spec.seconds + 90
         while not stop.is_set() and time.monotonic() < deadline:
@@ -149,6 +156,9 @@ def run(args: argparse.Namespace) -> int:
                                "seed": spec.seed, "detector": cam.detector,
                                "blur": cam.blur_kernel_px, "noise": cam.noise_std_8bit,
                                "degrade_robots": list(cam.degrade_robots),
+                               "ids": world.ids,
+                               "pose_noise": [world.pose_noise_m, world.pose_noise_deg],
+                               "same_clothes": world.same_clothes,
                                "exit_codes": codes,
                                "logs": str(swarm.log_dir)})
     print()
@@ -163,16 +173,19 @@ def run(args: argparse.Namespace) -> int:
     return 0 if not bad else 1
 
 
-def swarm_spec(args: argparse.Namespace, cam: CameraOptions, weights: str | None):
-    """The local swarm of the parsed demo arguments: the camera options go to the sim bridge,
-    the detector also to every peer (it picks the bank trained for that detector)."""
+def swarm_spec(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
+               world: WorldOptions | None = None):
+    """The local swarm of the parsed demo arguments: the camera and world options go to the
+    sim bridge, the detector also to every peer (it picks the bank trained for that
+    detector)."""
     from peer.launch import SwarmSpec
 
+    world = world or world_options(args)
     return SwarmSpec(robots=args.robots, humans=args.humans, scenario=args.scenario,
                      seconds=args.seconds, drop=args.drop, seed=args.seed, port=args.port,
                      fleet=args.fleet, weights=weights,
                      peer_args=["--detector", cam.detector, *args.peer_arg],
-                     sim_args=cam.argv())
+                     sim_args=[*cam.argv(), *world.argv()])
 
 
 def _open_session(connect: str, listen: str):

@@ -8,6 +8,7 @@ import logging
 from peer.zenoh_args import add_zenoh_args
 from swarm_cli.camera_args import add_camera_args, camera_options
 from swarm_cli.signals import stop_on_signals
+from swarm_cli.world_args import add_world_args, world_options
 
 log = logging.getLogger("swarm.sim")
 
@@ -30,6 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--wait-s", type=float, default=30.0,
                    help="give up waiting for robots after this many seconds")
     add_camera_args(p)
+    add_world_args(p)
     p.add_argument("--save-images", default=None, metavar="DIR",
                    help="write what each robot's camera sees: DIR/<robot>/frame_<n>.png")
     p.add_argument("--save-every", type=int, default=10, metavar="N",
@@ -54,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
                            wait_s=args.wait_s, detector=cam.detector,
                            blur_kernel_px=cam.blur_kernel_px, noise_std_8bit=cam.noise_std_8bit,
                            degrade_robots=cam.degrade_robots, save_images_dir=args.save_images,
-                           save_every=args.save_every, save_max=args.save_max)
+                           save_every=args.save_every, save_max=args.save_max,
+                           **world_options(args).kwargs())
         zconf = zenoh_config(args)
     except ValueError as exc:
         log.error("%s", exc)

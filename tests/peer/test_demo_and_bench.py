@@ -17,7 +17,9 @@ def test_short_demo_writes_the_summary(bank_path, tmp_path):
     port = free_port()
     p = subprocess.run(
         [PY, "-m", "swarm_cli.main", "demo", "--robots", "3", "--seconds", "3", "--drop", "0.3",
-         "--seed", "2", "--port", str(port), "--weights", bank_path, "--json", str(out)],
+         "--seed", "2", "--port", str(port), "--weights", bank_path, "--json", str(out),
+         # Scored against the truth by worker id: oracle ids (the demo's default for now).
+         "--ids", "oracle"],
         capture_output=True, text=True, timeout=110, env=child_env(), cwd=str(ROOT))
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
     assert " mode none -> " in p.stdout  # mode changes printed as they happen
@@ -26,6 +28,7 @@ def test_short_demo_writes_the_summary(bank_path, tmp_path):
     for key in ("robots", "agreement", "consensus_acc", "switches", "drop", "seconds"):
         assert key in s
     assert s["drop"] == 0.3 and s["seconds"] == 3 and s["frames"] >= 25
+    assert s["ids"] == "oracle" and s["pose_noise"] == [0.1, 2.0]
     assert [r["robot"] for r in s["robots"]] == ["r1", "r2", "r3"]
     for r in s["robots"]:
         for key in ("frames", "mode_frames", "acc", "consensus_acc", "dropped", "rejected",

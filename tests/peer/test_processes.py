@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from codec import (
+    SCHEMA_VERSION,
     decode_frame,
     embedding_key,
     encode,
@@ -120,7 +121,9 @@ def test_example_clients_see_four_tokens_and_four_infos(swarm):
 def _world_frames(n: int, seed: int = 1, scenario: int = 3) -> list[dict]:
     from sim_bridge.world import World
 
-    w = World(scenario=scenario, num_robots=4, num_humans=1)
+    # Oracle ids: the robots' votes on "human 1" must be about the same worker (until the
+    # peers associate workers themselves); the default pose noise stays.
+    w = World(scenario=scenario, num_robots=4, num_humans=1, ids="oracle")
     wf = w.reset(seed=seed)
     out = []
     for k in range(n):
@@ -213,7 +216,7 @@ def test_bad_payloads_are_counted_and_deciding_goes_on(swarm):
         m["emb"] = np.zeros(64, np.float32).tobytes()
         bad.append((k7, msgpack.packb(m)))
         m = _raw(emb_msg("r7", k, 1))
-        m["v"] = 2
+        m["v"] = SCHEMA_VERSION + 1
         bad.append((k7, msgpack.packb(m)))
         bad.append((k7, encode(emb_msg("r2", k, 1))))  # r2's name on r7's key
         bad.append((embedding_key("default", "r9", 1), encode(emb_msg("r9", k, 1))))  # no token

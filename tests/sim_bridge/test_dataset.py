@@ -20,9 +20,10 @@ def test_episode_round_trips_through_disk(tmp_path):
 
 
 def test_observations_rebuilt_from_disk_match_the_world(tmp_path):
-    w = World(3)
+    # Oracle ids: episodes are keyed by the true worker, as oracle observations are.
+    w = World(3, ids="oracle")
     frames = [w.reset(seed=5)] + [w.step() for _ in range(19)]
-    ep = record_episode(World(3), 5, 2.0)
+    ep = record_episode(World(3, ids="oracle"), 5, 2.0)
     for f, obs in enumerate(ep.observations()):
         for r, o in enumerate(obs):
             live = frames[f].observations[r]
@@ -64,3 +65,28 @@ def test_preview_is_written(tmp_path):
     ep = record_episode(World(3), 1, 3.0)
     path = save_preview(ep, tmp_path / "p.png")
     assert path.stat().st_size > 10_000
+
+
+def test_episodes_are_keyed_by_the_true_worker_whatever_the_ids():
+    """An anonymous world records the same episode as an oracle one: det_truth re-keys it."""
+    a = record_episode(World(3, 4, 2, ids="anonymous"), 8, 3.0)
+    o = record_episode(World(3, 4, 2, ids="oracle"), 8, 3.0)
+    for name in ("pose", "kp", "kp_seen", "truth_pos", "truth_label", "visibility"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(o, name), err_msg=name)
+    # Person rows are in another order within a frame; the (frame, box, track) rows agree.
+    def rows(ep):
+        return sorted(map(tuple, np.c_[ep.det_rf, ep.det_box, ep.det_track].tolist()))
+    assert rows(a) == rows(o)
+    assert a.meta["pose_noise"] == [0.1, 2.0] and a.meta["generator"] == "sim_bridge-2"
+
+
+def test_dataset_records_oracle_ids_with_the_pose_noise_of_the_spec(tmp_path):
+    spec = EpisodeSpec(scenario=1, seconds=1.0, ids="anonymous", pose_noise_m=0.3,
+                       pose_noise_deg=0.0)
+    generate_dataset(tmp_path, spec, 1, seed=2, workers=1, progress=False,
+                     fractions=(1.0, 0.0, 0.0))
+    ep = load_split(tmp_path, "train")[0]
+    assert set(ep.det_track[ep.det_cls == 0].tolist()) <= set(ep.humans)
+    assert ep.meta["pose_noise"] == [0.3, 0.0]
+    manifest = json.loads((tmp_path / "dataset.json").read_text())
+    assert manifest["spec"]["ids"] == "anonymous" and manifest["spec"]["pose_noise_m"] == 0.3
