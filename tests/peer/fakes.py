@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from codec import EmbeddingMsg, FrameMsg, VoteMsg
+from codec import EmbeddingMsg, FrameMsg, SeenMsg, VoteMsg
 from peer.gather import EMB
 from peer.perception import OwnEmbedding, OwnVote
 
@@ -25,6 +25,15 @@ def frame_msg(robot: str, frame: int, humans: list[int], ts: float | None = None
                     t=frame / 10.0, pose=np.zeros(3, np.float32), cam=CAM, cls=cls, box=box,
                     conf=np.full(m, 0.9, np.float32), track=track,
                     color=np.full((m, 3), 0.5, np.float32), kp=kp, vis=0.5)
+
+
+def seen_msg(robot: str, frame: int, humans, ts: float = 1.0) -> SeenMsg:
+    """A seen message listing ``humans`` (sorted), each on its own detection row and spot."""
+    hs = sorted(int(h) for h in humans)
+    k = len(hs)
+    return SeenMsg(robot=robot, frame=frame, ts=ts, humans=hs, det=list(range(k)),
+                   pos=[[float(h), 1.0] for h in hs], vel=np.zeros((k, 2)), std=np.full(k, 0.3),
+                   app=np.full((k, 3), 0.5), born=[0] * k)
 
 
 def emb_msg(robot: str, frame: int, human: int, value: float = 0.1, **kw) -> EmbeddingMsg:

@@ -3,11 +3,11 @@ and the gather waits for exactly what each peer announced (no clock advances: no
 
 from __future__ import annotations
 
-from codec import SeenMsg, encode, seen_key
+from codec import encode, seen_key
 from peer import guard as G
 from peer.gather import EMB, SEEN, VOTE, FrameGather
 
-from .fakes import delivered_round
+from .fakes import delivered_round, seen_msg
 from .test_engine import emb, kinds, make, own, vote
 
 
@@ -16,7 +16,7 @@ def _gather(**kw):
 
 
 def seen(eng, robot, frame, humans=()):
-    msg = SeenMsg(robot=robot, frame=frame, ts=1.0, humans=sorted(humans))
+    msg = seen_msg(robot, frame, humans)
     eng.on_sample(seen_key("default", robot), encode(msg))
 
 
@@ -117,11 +117,9 @@ def test_seen_goes_through_the_guard_and_the_drops():
     seen(eng, "r2", 30, [1])  # replay
     seen(eng, "r9", 30, [1])  # no liveliness token
     seen(eng, "r2", 5, [1])  # stale
-    eng.on_sample(seen_key("default", "r2"), encode(SeenMsg(robot="r3", frame=30, ts=1.0,
-                                                            humans=[])))  # spoofed
+    eng.on_sample(seen_key("default", "r2"), encode(seen_msg("r3", 30, [])))  # spoofed
     eng.on_sample(seen_key("default", "r2"), b"\x92\x01\x02")  # not a map
-    eng.on_sample(seen_key("default", "r1"), encode(SeenMsg(robot="r1", frame=30, ts=1.0,
-                                                            humans=[])))  # our own key
+    eng.on_sample(seen_key("default", "r1"), encode(seen_msg("r1", 30, [])))  # our own key
     assert eng.guard.as_dict() == {G.REPLAY: 1, G.UNKNOWN_ROBOT: 1, G.STALE: 1,
                                    "mismatch": 1, "schema": 1, G.SPOOF: 1}
     assert eng.gather.rounds[30].seen == {"r2": frozenset({1})}
