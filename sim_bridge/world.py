@@ -194,7 +194,8 @@ class World:
             # A patrolling robot pans its camera towards the worker it just saw (its own
             # detection; the world, the robot's motion controller here, spares it the range
             # estimate and so reads which worker each detection is).
-            seen = [h for h in self._last_states if h.id in set(ids.tolist())]
+            seen_ids = set(ids.tolist())
+            seen = [h for h in self._last_states if h.id in seen_ids]
             r.track(min(seen, key=lambda h: np.hypot(*(h.xy - r.xy))).xy if seen else None)
             r.step()
         self.pose_err.step()

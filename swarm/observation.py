@@ -59,9 +59,10 @@ class FrameObservation:
 
     Shapes (M detections, K humans with keypoints):
       classes (M,) int64, boxes_px (M, 4) float32 as x1, y1, x2, y2, confs (M,) float32,
-      tracks (M,) int64 (global human id from clothing colour for persons, -1 for objects),
+      tracks (M,) int64 (persons: the camera's own detection/track id, frame-local in the
+      simulator's default anonymous mode, the true worker id with oracle ids; -1 for objects),
       colors (M, 3) float32 mean RGB of the box in [0, 1],
-      keypoints {human id: (17, 3) float32 as x_px, y_px, confidence}.
+      keypoints {track id of a person row: (17, 3) float32 as x_px, y_px, confidence}.
     """
 
     robot: str
@@ -101,5 +102,5 @@ class FrameObservation:
                 raise ValueError(f"keypoints of human {hid} have shape {kp.shape}")
 
     def humans(self) -> list[int]:
-        """Global ids of the humans detected in this frame, sorted."""
+        """Track ids of the persons detected in this frame, sorted."""
         return sorted(int(h) for h in self.tracks[self.classes == 0])
