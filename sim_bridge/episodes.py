@@ -129,6 +129,10 @@ def frames_to_episode(world: World, frames: list[WorldFrame], seed: int) -> Epis
             det_box.append(o.boxes_px)
             det_conf.append(o.confs)
             truth = wf.det_truth[r] if wf.det_truth else o.tracks
+            if len(truth) != m:
+                raise ValueError(f"frame {wf.frame}, robot {o.robot}: det_truth has {len(truth)} "
+                                 f"rows for {m} detections (an observation replaced without "
+                                 "its truth?)")
             det_track.append(truth)
             det_color.append(o.colors)
             kps = _keypoints_by_truth(o, truth)

@@ -43,6 +43,7 @@ from tqdm import tqdm
 
 from sim_bridge.degrade import degrade
 from sim_bridge.episodes import episode_seeds, frames_to_episode
+from sim_bridge.identity import true_ids
 from sim_bridge.noise_study import NOISE_LEVELS, NoiseLevel
 from sim_bridge.world import EXACT_WORLD, FPS, World, WorldFrame
 from swarm.bundle import ModelBank
@@ -169,7 +170,9 @@ def record_levels(cfg: NoiseEvalConfig, seed: int) -> list[Episode]:
                 img = degrade(wf.images[r], dmg, rng)
                 obs[r] = world.pixel_detector.detect(robot.id, wf.frame, wf.t_s, robot.pose,
                                                      world.rig.camera, img)
-            frames[i].append(dataclasses.replace(wf, observations=obs, images=None))
+            # The world has oracle ids: each row's track is its worker, re-detected rows too.
+            frames[i].append(dataclasses.replace(wf, observations=obs, images=None,
+                                                 det_truth=[true_ids(o) for o in obs]))
     episodes = []
     for level, fr in zip(cfg.levels, frames, strict=True):
         ep = frames_to_episode(world, fr, seed)

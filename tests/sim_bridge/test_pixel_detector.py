@@ -10,12 +10,13 @@ from sim_bridge.frame_images import save_frame_images
 from sim_bridge.pixels.detector import PixelDetector
 from sim_bridge.render import RenderConfig, render_camera
 from sim_bridge.robots import DEFAULT_CAMERA
-from sim_bridge.world import World
+from sim_bridge.world import EXACT_WORLD, World
 from swarm.classes import NUM_KEYPOINTS, ObjectClass
 
 
 def _run(frames, degrade=None, robots=4, seed=3):
-    w = World(2, robots, detector="pixels", degrade=degrade)
+    # Oracle ids, exact pose: detections are compared with the geometric ones by worker id.
+    w = World(2, robots, detector="pixels", degrade=degrade, **EXACT_WORLD)
     w.reset(seed=seed)
     out = []
     for _ in range(frames):

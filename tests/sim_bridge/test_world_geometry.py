@@ -66,7 +66,8 @@ def test_robots_move_only_in_scenario_3():
     for scenario, moves in ((1, False), (2, False), (3, True)):
         w = World(scenario)
         w.reset(seed=1)
-        poses = np.array([[o.pose for o in w.step().observations] for _ in range(80)])
+        # The true poses: the reported ones drift with the localisation error.
+        poses = np.array([w.step().true_poses for _ in range(80)])
         travelled = np.abs(np.diff(poses[:, :, :2], axis=0)).sum()
         assert (travelled > 1.0) == moves, scenario
 
