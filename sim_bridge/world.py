@@ -20,6 +20,7 @@ scoring only.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,6 +43,8 @@ if TYPE_CHECKING:
     from sim_bridge.degrade import DegradeConfig
     from sim_bridge.pixels.model import PixelModel
     from sim_bridge.render import RenderConfig
+
+log = logging.getLogger(__name__)
 
 DETECTORS = ("geometric", "pixels")
 IDS = ("anonymous", "oracle")
@@ -120,6 +123,10 @@ class World:
         else:
             self.detector_kind = "geometric"
             self.detector_cfg = detector or DetectorConfig()
+        if self.same_clothes and self.detector_kind == "pixels":
+            # It finds one figure per clothing colour: alike-dressed workers merge into one.
+            log.warning("same clothes with the pixel detector: it tells workers apart by "
+                        "colour only, so workers close together in view merge")
         if degrade is not None and render is None and self.detector_kind == "geometric":
             raise ValueError("degrade needs rendered images: give render=RenderConfig() or "
                              "detector='pixels'")

@@ -124,6 +124,16 @@ def test_max_size_frame_fits() -> None:
     assert decode_frame(payload) == msg
 
 
+def test_max_size_seen_fits() -> None:
+    k = codec.MAX_DETECTIONS
+    msg = SeenMsg(robot="r" * 32, frame=2**63 - 1, ts=1e9, humans=list(range(k)),
+                  det=list(range(k)), pos=np.zeros((k, 2)), vel=np.zeros((k, 2)),
+                  std=np.ones(k), app=np.zeros((k, 3)), born=[2**63 - 1] * k)
+    payload = encode(msg)
+    assert len(payload) < codec.MAX_PAYLOAD_BYTES
+    assert decode_seen(payload) == msg
+
+
 def test_equality_and_hash() -> None:
     a, b = make_all()[2], make_all()[2]
     assert a == b and a is not b
