@@ -244,7 +244,8 @@ class World:
 
     def geometric_observations(self) -> list[FrameObservation]:
         """What the geometric detector reports of the current frame (with a pixel detector
-        too: comparing both on the same frames is how the pixel detector is scored)."""
+        too: comparing both on the same frames is how the pixel detector is scored). Raw
+        detector output, for scoring: true worker ids in ``tracks`` and the true pose."""
         states = self._last_states
         dynamic = Occluders.from_polygons(
             [r.footprint() for r in self.robots] + [_square(s.xy, HUMAN_RADIUS_M) for s in states],
