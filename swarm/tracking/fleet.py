@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from swarm.tracking.tracker import CHI2_2DOF_999, Track, gaussian_cost
+from swarm.tracking.tracker import GATE_CHI2, Track, gaussian_cost
 
 log = logging.getLogger(__name__)
 
@@ -84,7 +84,7 @@ class FleetConfig:
     pose_std_deg: float = 2.0
     # Ids without any report this long are forgotten (a worker who left the hall for longer).
     memory_s: float = 60.0
-    gate_chi2: float = CHI2_2DOF_999
+    gate_chi2: float = GATE_CHI2
     app_sigma: float = 0.1
     app_gate: float = 0.35
     # Merging two ids needs this many consecutive frames of agreement, from reports at most
@@ -92,6 +92,10 @@ class FleetConfig:
     merge_frames: int = 3
     merge_age_frames: int = 2
     merge_dist_m: float = 1.0
+    # Same-dressed workers close together fit more than one id: a new track (or a merge) takes
+    # an id only when every other explanation, ids held by our own tracks included, costs at
+    # least this much more (nats); otherwise it mints and lets the merge rule settle it.
+    ambiguity_nats: float = 2.0
     # Letting go of an id on which another robot disagrees: frames of disagreement needed,
     # and how long the id stays out of that track's reach afterwards.
     conflict_frames: int = 2
@@ -106,6 +110,9 @@ class FleetConfig:
 class _Entry:
     born: int
     reports: dict[str, TrackReport]
+    # The id this robot merged this one into: never adopted again (the stale entry would
+    # otherwise catch the next track near where it was last seen).
+    alias: int | None = None
 
     def latest(self, exclude: str | None = None) -> TrackReport | None:
         best = None
@@ -139,6 +146,7 @@ class FleetIds:
         self.adopted = 0
         self.merged = 0
         self.released = 0
+        self.ambiguous = 0
 
     def reset(self) -> None:
         self.held.clear()
@@ -224,10 +232,11 @@ class FleetIds:
                 continue
             ex = self.entries.get(x)
             bx = ex.born if ex is not None else frame
+            # What the other robots' fresh reports say our track could be, id by id.
+            fits: dict[int, tuple[float, bool]] = {}  # id -> (cost, close enough to merge)
             for y, ey in self.entries.items():
-                if y == x or y in held_now or (ey.born, y) >= (bx, x):
+                if y == x or ey.alias is not None:
                     continue
-                ok = False
                 for r, rep in ey.reports.items():
                     if r == self.robot or rep.frame < frame - cfg.merge_age_frames:
                         continue
@@ -235,20 +244,29 @@ class FleetIds:
                     rx = ex.reports.get(r) if ex is not None else None
                     if rx is not None and rx.frame == rep.frame:
                         continue
-                    if self._fits(t, rep, frame) is not None and \
-                            np.hypot(*(self._predict(rep, frame)[0] - t.xy)) <= cfg.merge_dist_m:
-                        ok = True
-                        break
-                if ok:
+                    c = self._fits(t, rep, frame)
+                    if c is None:
+                        continue
+                    close = math.dist(self._predict(rep, frame)[0], t.xy) <= cfg.merge_dist_m
+                    if y not in fits or c < fits[y][0]:
+                        fits[y] = (c, close)
+            ok = [(c, y) for y, (c, close) in fits.items()
+                  if close and y not in held_now and (self.entries[y].born, y) < (bx, x)]
+            for c, y in ok:
+                # Unambiguous only: no id of another worker (one of ours, or one a robot
+                # reports beside y) explains the track nearly as well.
+                if all(c2 >= c + cfg.ambiguity_nats for y2, (c2, _) in fits.items()
+                       if y2 != y and (y2 in held_now or self._co_reported(y, y2))):
                     runs[(t.id, y)] = self._merge_runs.get((t.id, y), 0) + 1
-            best = [(ey_born, y) for (tid, y), n in runs.items()
-                    if tid == t.id and n >= cfg.merge_frames
-                    for ey_born in [self.entries[y].born]]
+            best = [(self.entries[y].born, y) for (tid, y), n in runs.items()
+                    if tid == t.id and n >= cfg.merge_frames]
             if best:
                 _, y = min(best)
                 renames[x] = y
                 self.held[t.id] = y
                 self.since[t.id] = frame
+                if ex is not None:
+                    ex.alias = y
                 held_now.discard(x)
                 held_now.add(y)
                 self.merged += 1
@@ -288,27 +306,39 @@ class FleetIds:
 
     def _adopt_or_mint(self, frame: int, new: Sequence[Track]) -> None:
         held_now = set(self.held.values())
-        cands = [(h, e) for h, e in self.entries.items() if h not in held_now]
+        live = [(h, e) for h, e in self.entries.items() if e.alias is None]
+        cands = [(h, e) for h, e in live if h not in held_now]
+        rivals = [(h, e) for h, e in live if h in held_now]
         cost = np.full((len(new), len(cands)), _FORBIDDEN)
+        rival = np.full((len(new), len(rivals)), _FORBIDDEN)
         for i, t in enumerate(new):
-            for j, (_, e) in enumerate(cands):
-                rep = e.latest()
-                if rep is None or rep.frame >= frame or (t.id, cands[j][0]) in self._cooldown:
-                    continue
-                c = self._fits(t, rep, frame)
-                if c is not None:
-                    cost[i, j] = c
+            for table, pool in ((cost, cands), (rival, rivals)):
+                for j, (h, e) in enumerate(pool):
+                    rep = e.latest()
+                    if rep is None or rep.frame >= frame or (t.id, h) in self._cooldown:
+                        continue
+                    c = self._fits(t, rep, frame)
+                    if c is not None:
+                        table[i, j] = c
         taken: dict[int, int] = {}
         if cands:
             rows, cols = linear_sum_assignment(cost)
             taken = {int(r): int(k) for r, k in zip(rows, cols, strict=True)
                      if cost[r, k] < _FORBIDDEN}
+        margin = self.cfg.ambiguity_nats
         for i, t in enumerate(new):
             self.since[t.id] = frame
             if i in taken:
-                self.held[t.id] = cands[taken[i]][0]
-                self.adopted += 1
-                continue
+                j = taken[i]
+                y = cands[j][0]
+                near = [z for k, (z, _) in enumerate(cands) if k != j and
+                        cost[i, k] < cost[i, j] + margin and self._co_reported(y, z)]
+                near += [z for k, (z, _) in enumerate(rivals) if rival[i, k] < cost[i, j] + margin]
+                if not near:
+                    self.held[t.id] = cands[j][0]
+                    self.adopted += 1
+                    continue
+                self.ambiguous += 1
             salt, h = 0, mint_id(self.robot, frame, t.id)
             while h in self.entries:
                 salt += 1
@@ -316,6 +346,14 @@ class FleetIds:
             self.entries[h] = _Entry(frame, {})
             self.held[t.id] = h
             self.minted += 1
+
+    def _co_reported(self, y: int, z: int) -> bool:
+        """Some robot's latest reports name y and z in one frame: two workers."""
+        ey, ez = self.entries.get(y), self.entries.get(z)
+        if ey is None or ez is None:
+            return False
+        return any(r in ez.reports and ez.reports[r].frame == rep.frame
+                   for r, rep in ey.reports.items())
 
     def _pose_var(self, t: Track) -> float:
         """Variance (m^2, per axis) that this robot's pose error adds to track ``t``."""

@@ -32,8 +32,11 @@ from scipy.optimize import linear_sum_assignment
 
 from swarm.tracking.measure import PersonMeasurement
 
-# chi-square quantile of 2 degrees of freedom at 99.9 %: a true match falls outside 1 in 1000.
-CHI2_2DOF_999 = 13.82
+# Gate on the squared Mahalanobis distance (2 degrees of freedom). A Gaussian's 99.9 % would be
+# 13.8, but floor placement has heavy tails (a worker's feet hidden behind a bench put the box
+# bottom, and so the range, metres off): 30 kept IDF1 0.99 where 13.8 gave 0.90 on the held-
+# out recordings of docs/association.md.
+GATE_CHI2 = 30.0
 # Cost of a forbidden pair in the assignment matrix (never chosen while any finite one fits).
 _FORBIDDEN = 1e6
 
@@ -45,7 +48,7 @@ class TrackerConfig:
     accel_density: float = 2.0
     # How long a track coasts unseen (occlusion by a rack, a robot, another worker).
     max_gap_s: float = 2.0
-    gate_chi2: float = CHI2_2DOF_999
+    gate_chi2: float = GATE_CHI2
     # Appearance: mean-RGB distance scale and gate (the detector's colour noise is ~0.05 per
     # channel, so one worker's boxes stay within ~0.2 of each other).
     app_sigma: float = 0.1
