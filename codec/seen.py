@@ -38,7 +38,7 @@ from codec.wire import (
     open_message,
 )
 
-_KEYS = ("v", "robot", "frame", "ts", "humans", "det", "pos", "vel", "std", "app", "born")
+_KEYS = ("v", "robot", "frame", "ts", "humans", "det", "pos", "vel", "std", "app", "born", "since")
 
 
 def _ints() -> I64:
@@ -57,7 +57,8 @@ class SeenMsg(WireMessage):
     humans (K,) int64 strictly increasing, K <= MAX_DETECTIONS (empty: it sees nobody);
     det (K,) int64 distinct rows of the robot's own frame detections; pos (K, 2) world x, y
     in m; vel (K, 2) m/s; std (K,) position std in m, > 0; app (K, 3) mean RGB of the box in
-    [0, 1]; born (K,) frame at which that fleet id was first minted.
+    [0, 1]; born (K,) frame at which that fleet id was first minted; since (K,) frame from
+    which this robot's track has carried that id.
     """
 
     KIND: ClassVar[str] = "seen"
@@ -72,6 +73,7 @@ class SeenMsg(WireMessage):
     std: F32 = field(default_factory=_floats)
     app: F32 = field(default_factory=lambda: _floats(APP_DIMS))
     born: I64 = field(default_factory=_ints)
+    since: I64 = field(default_factory=_ints)
     v: int = field(default=SCHEMA_VERSION, kw_only=True)
 
     def __post_init__(self) -> None:
@@ -95,6 +97,7 @@ class SeenMsg(WireMessage):
         self._set("std", std)
         self._set("app", check_f32(self.app, "seen.app", (k, APP_DIMS), 0.0, 1.0))
         self._set("born", check_i64(self.born, "seen.born", 0, MAX_FRAME, length=k))
+        self._set("since", check_i64(self.since, "seen.since", 0, MAX_FRAME, length=k))
 
     def to_wire(self) -> dict[str, Any]:
         return {
@@ -106,6 +109,7 @@ class SeenMsg(WireMessage):
             "std": f32_bin(self.std),
             "app": f32_bin(self.app),
             "born": self.born.tolist(),
+            "since": self.since.tolist(),
         }
 
 
@@ -125,6 +129,7 @@ def _from_map(m: dict[Any, Any]) -> SeenMsg:
         std=get_f32(m, "std", w, (k,)),
         app=get_f32(m, "app", w, (k, APP_DIMS)),
         born=get_int_array(m, "born", w, MAX_DETECTIONS),
+        since=get_int_array(m, "since", w, MAX_DETECTIONS),
         v=m["v"],
     )
 

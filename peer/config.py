@@ -10,6 +10,7 @@ from codec import ID_PATTERN
 # Robot and fleet ids become single key-expression chunks (the codec's ID_PATTERN).
 _ID = re.compile(ID_PATTERN)
 DETECTORS = ("geometric", "pixels")
+IDENTITY_MODES = ("track", "frame")
 
 
 def valid_id(text: str) -> bool:
@@ -47,6 +48,10 @@ class PeerConfig:
     # The detector that produces this robot's frames ("geometric" | "pixels"): the peer does no
     # detection itself, it picks the bank trained for those detections (docs/camera.md).
     detector: str = "geometric"
+    # Who is who (peer/identity.py): "track" names the frame's persons with the robot's own
+    # tracker and the fleet ids the robots agree on; "frame" trusts the frame's `track` ids
+    # (the simulator's --ids oracle, or a detector node that already re-identifies).
+    identity: str = "track"
 
     def __post_init__(self) -> None:
         if not valid_id(self.robot):
@@ -74,6 +79,8 @@ class PeerConfig:
             raise ValueError("log_rate_per_s must be > 0")
         if int(self.torch_threads) < 1:
             raise ValueError("torch_threads must be >= 1")
+        if self.identity not in IDENTITY_MODES:
+            raise ValueError(f"identity must be one of {IDENTITY_MODES}, got {self.identity!r}")
         if self.detector not in DETECTORS:
             raise ValueError(f"detector must be one of {DETECTORS}, got {self.detector!r}")
 

@@ -40,10 +40,10 @@ from peer.config import PeerConfig
 from peer.drops import DropInjector
 from peer.frames import observation_from_msg
 from peer.gather import EMB, SEEN, VOTE, FrameGather, Round
+from peer.identity import PeerIdentity
 from peer.logs import EventLog
 from peer.membership import Membership
 from peer.perception import OwnVote, Perception
-from peer.seen import seen_msg
 from swarm.consensus import SimpleVote, consensus
 from swarm.observation import FrameObservation
 
@@ -94,7 +94,9 @@ class Engine:
         self._frame_ts: dict[int, float] = {}
         self._ready_ms: dict[int, float] = {}  # frame publication -> own embeddings sent
         self._rx_ms: dict[int, float] = {}  # frame publication -> frame taken in
-        self._born: dict[int, int] = {}  # human id -> first frame we saw it (seen.born)
+        # Tracker and fleet-wide worker ids (peer/identity.py): frames in, fleet ids out.
+        self.identity = PeerIdentity(cfg.robot, cfg.identity)
+        self._rows: dict[int, dict[int, int]] = {}  # frame -> fleet id -> own detection row
 
     # -- inputs ------------------------------------------------------------------------------
     def on_liveliness(self, key: str, alive: bool) -> None:
@@ -169,8 +171,7 @@ class Engine:
                 del self._frame_ts[old]
                 self._ready_ms.pop(old, None)
                 self._rx_ms.pop(old, None)
-        obs = observation_from_msg(msg)
-        self._announce(f, obs)
+        obs = self._identify(f, observation_from_msg(msg))
         try:
             embs = self.perception.embed(obs)
         except Exception:
@@ -192,20 +193,31 @@ class Engine:
         self.gather.start(f, {int(h) for h in embs}, set(self.membership.peers()), now)
         self._run_steps(now)
 
-    def _announce(self, frame: int, obs: FrameObservation) -> None:
-        """Tell the others at once which humans we see (so they know what not to wait for)."""
+    def _identify(self, frame: int, obs: FrameObservation) -> FrameObservation:
+        """Name the frame's workers fleet-wide and tell the others at once which we see and
+        where (so they know what not to wait for, and can associate); returns the frame keyed
+        by the fleet ids."""
         try:
-            self._send(seen_msg(self.me, obs, self.wall(), self._born))
-        except CodecError as exc:  # e.g. more humans than the wire allows: the others fall back
+            own = self.identity.own_frame(obs, self.wall())
+        except Exception:  # e.g. more humans than the wire allows: the others fall back
             self.errors += 1
-            log.error("%s: seen message of frame %d invalid: %s", self.me, frame, exc)
-            return
+            log.exception("%s: identifying the workers of frame %d failed", self.me, frame)
+            return obs
+        for old, new in own.renames.items():
+            self.perception.rename(old, new)
+            self.events.merge(frame, old, new)
+        self._rows[frame] = own.rows
+        if len(self._rows) > 64:
+            for old_f in sorted(self._rows)[:-32]:
+                del self._rows[old_f]
+        self._send(own.seen)
         if self.publish_now is not None:
             try:
                 self.publish_now()
             except Exception:
                 self.errors += 1
                 log.exception("%s: publishing seen of frame %d failed", self.me, frame)
+        return own.obs
 
     def _new_episode(self, f: int) -> None:
         log.info("%s: frame index went back to %d (after %s): new episode", self.me, f,
@@ -218,7 +230,8 @@ class Engine:
         self._frame_ts.clear()
         self._ready_ms.clear()
         self._rx_ms.clear()
-        self._born.clear()
+        self.identity.reset()
+        self._rows.clear()
         self.modes.clear()
         self.last_frame = None
 
@@ -243,6 +256,8 @@ class Engine:
         if reason is not None:
             return
         self.rx[kind] += 1
+        if kind == SEEN:
+            self.identity.receive(msg)  # where the sender sees whom: for our next frame
         item = msg.emb if kind == EMB else msg.humans.tolist() if kind == SEEN else msg
         f = int(msg.frame)
         self.gather.add(kind, robot, f, h, item, now)
@@ -333,6 +348,7 @@ class Engine:
                                          "voters": voters, "mode": mode if seen else None})
             self.events.decision(
                 human=h, frame=rnd.frame, pred=res.pred, n=res.n, voters=voters, seen=seen,
+                det=self._rows.get(rnd.frame, {}).get(h),
                 vote=int(own[h].pred) if seen else None,
                 conf=round(float(own[h].conf), 4) if seen else None,
                 mode=own[h].mode if seen else None,

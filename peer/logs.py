@@ -90,6 +90,13 @@ class EventLog:
         else:
             self._write(format_mode_line(self.robot, human, frame, old, new, peers))
 
+    def merge(self, frame: int, old: int, new: int) -> None:
+        """Our track of worker ``old`` goes by the fleet's id ``new`` from ``frame`` on."""
+        if self.json_lines:
+            self._json("merge", {"frame": frame, "from": old, "to": new})
+        else:
+            self._write(f"{_stamp()} {self.robot} worker {old} -> {new} at frame {frame}")
+
     def decision(self, **fields: Any) -> None:
         if self.json_lines:
             self._json("decision", fields)

@@ -48,6 +48,8 @@ class Perception(Protocol):
 
     def record(self, frame: int, human: int, others: dict[str, np.ndarray]) -> None: ...
 
+    def rename(self, old: int, new: int) -> None: ...
+
     def reset(self) -> None: ...
 
     def versions(self) -> dict[str, Any]: ...
@@ -106,6 +108,9 @@ class RuntimePerception:
 
     def record(self, frame: int, human: int, others: dict[str, np.ndarray]) -> None:
         self.rp.record_peers(human, frame, others)
+
+    def rename(self, old: int, new: int) -> None:
+        self.rp.rename(old, new)
 
     def reset(self) -> None:
         self.rp.reset()

@@ -3,7 +3,14 @@
 Inputs: every robot's JSON events (``decision``, ``mode``, ``summary``) and the truth labels
 per frame and human from ``swarm/<fleet>/sim/truth``. A decision event carries the consensus
 ``pred``, whether the robot itself saw the human (``seen``), its own ``vote`` and ``mode``
-then; no event carries a label, so the peers never see the truth.
+then, and the row of its own detection of that worker (``det``); no event carries a label, so
+the peers never see the truth.
+
+Decisions are keyed by the fleet ids the robots agreed on, not by the simulator's worker ids.
+The truth's ``views`` say which worker each robot's detection rows are; a fleet id names, in a
+frame, the worker that most of the detections carrying it are (``fleet_truth``), and is scored
+against that worker's label. ``id_agreement`` is the share of (frame, worker) pairs seen by two
+robots or more in which they all used one fleet id.
 """
 
 from __future__ import annotations
@@ -22,11 +29,47 @@ def _share(num: int, den: int) -> float | None:
     return round(num / den, 4) if den else None
 
 
+Views = dict[int, dict[str, dict[int, int]]]  # frame -> robot -> detection row -> worker
+
+
+def fleet_truth(robots: list[str], events: dict[str, list[dict[str, Any]]], views: Views
+                ) -> tuple[dict[tuple[int, int], int], float | None]:
+    """(frame, fleet id) -> the true worker most of its detections are, and id agreement."""
+    votes: dict[tuple[int, int], Counter[int]] = {}
+    names: dict[tuple[int, int], set[int]] = {}  # (frame, worker) -> fleet ids used
+    seers: dict[tuple[int, int], int] = {}
+    for r in robots:
+        for e in events.get(r, []):
+            if e.get("event") != "decision" or e.get("det") is None:
+                continue
+            f = int(e["frame"])
+            w = views.get(f, {}).get(r, {}).get(int(e["det"]))
+            if w is None:
+                continue
+            votes.setdefault((f, int(e["human"])), Counter())[w] += 1
+            names.setdefault((f, w), set()).add(int(e["human"]))
+            seers[(f, w)] = seers.get((f, w), 0) + 1
+    mapping = {k: c.most_common(1)[0][0] for k, c in votes.items()}
+    shared = [k for k, n in seers.items() if n >= 2]
+    agree = _share(sum(1 for k in shared if len(names[k]) == 1), len(shared))
+    return mapping, agree
+
+
 def summarize(robots: list[str], events: dict[str, list[dict[str, Any]]],
               truth: dict[int, dict[int, int]], *, drop: float, seconds: float,
-              extra: dict[str, Any] | None = None) -> dict[str, Any]:
+              extra: dict[str, Any] | None = None, views: Views | None = None
+              ) -> dict[str, Any]:
+    """``truth``: frame -> worker -> label; ``views`` (see the module docstring): without it
+    the fleet ids are taken for the workers' own ids."""
     n = len(robots)
     frames_total = len(truth)
+    mapping, id_agreement = fleet_truth(robots, events, views) if views is not None else ({},
+                                                                                          None)
+
+    def label(frame: int, human: int) -> int | None:
+        w = mapping.get((frame, human), human if views is None else None)
+        return None if w is None else truth.get(frame, {}).get(w)
+
     # (frame, human) -> robot -> decision event
     table: dict[tuple[int, int], dict[str, dict[str, Any]]] = {}
     for r in robots:
@@ -49,7 +92,7 @@ def summarize(robots: list[str], events: dict[str, list[dict[str, Any]]],
         modes: Counter[str] = Counter(e["mode"] for e in decs if e.get("seen") and e.get("mode"))
         own_ok = own_n = cons_ok = cons_n = 0
         for e in decs:
-            lab = truth.get(int(e["frame"]), {}).get(int(e["human"]))
+            lab = label(int(e["frame"]), int(e["human"]))
             if lab is None:
                 continue
             cons_n += 1
@@ -95,6 +138,7 @@ def summarize(robots: list[str], events: dict[str, list[dict[str, Any]]],
         "frames": frames_total,
         "frames_visible": len(visible),
         "agreement": _share(agree, len(everyone)),
+        "id_agreement": id_agreement,
         "consensus_acc": _share(all_cons[0], all_cons[1]),
         "switches": switches,
         "drop": drop,
@@ -132,6 +176,7 @@ def format_table(summary: dict[str, Any]) -> str:
     lines.append("")
     lines.append(
         f"frames {summary['frames']}  agreement {f(summary['agreement'])}  "
+        f"id agreement {f(summary.get('id_agreement'))}  "
         f"consensus_acc {f(summary['consensus_acc'])}  switches {summary['switches']}  "
         f"drop {summary['drop']}  full-view frames {fv['frames']} "
         f"({fv['mode']} on {f(fv['share_in_mode'])})  "

@@ -46,10 +46,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="extra argument for every peer, e.g. --peer-arg=--deadline-ms=60")
     # Passed on to the sim bridge (the detector also to every peer: it picks its bank).
     add_camera_args(p)
-    # Oracle by default until the peers track and associate workers themselves: the summary
-    # scores each decision against the truth of the worker id it is keyed by.
-    add_world_args(p, default_ids="oracle",
-                   ids_help="; anonymous needs the peers' association to be scored")
+    # Anonymous by default: the peers track and name the workers themselves (--ids oracle
+    # hands them the simulator's ids, and the peers then trust the frame's ids).
+    add_world_args(p)
     p.set_defaults(func=run)
 
 
@@ -101,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
     old_term = signal.signal(signal.SIGTERM, _stop)
     swarm = LocalSwarm(spec, on_event)
     truth: dict[int, dict[int, int]] = {}
+    views: dict[int, dict[str, dict[int, int]]] = {}
     truth_raw: list[bytes] = []
     session = None
     t_start = time.time()
@@ -144,6 +144,8 @@ def run(args: argparse.Namespace) -> int:
         except CodecError:
             continue
         truth[m.frame] = {h.human: h.label for h in m.humans}
+        views[m.frame] = {v.robot: dict(zip(v.det.tolist(), v.human.tolist(), strict=True))
+                          for v in m.views}
     events = {r: list(c.events) for r, c in swarm.peers.items()}
     if args.log_dir:
         args.log_dir.mkdir(parents=True, exist_ok=True)
@@ -151,7 +153,8 @@ def run(args: argparse.Namespace) -> int:
             (args.log_dir / f"{r}.jsonl").write_text(
                 "".join(json.dumps(e, separators=(",", ":")) + "\n" for e in evs))
         print(f"peer logs in {args.log_dir}")
-    summary = summarize(spec.robot_ids, events, truth, drop=spec.drop, seconds=spec.seconds,
+    summary = summarize(spec.robot_ids, events, truth, views=views, drop=spec.drop,
+                        seconds=spec.seconds,
                         extra={"scenario": spec.scenario, "humans": spec.humans,
                                "seed": spec.seed, "detector": cam.detector,
                                "blur": cam.blur_kernel_px, "noise": cam.noise_std_8bit,
@@ -184,7 +187,8 @@ def swarm_spec(args: argparse.Namespace, cam: CameraOptions, weights: str | None
     return SwarmSpec(robots=args.robots, humans=args.humans, scenario=args.scenario,
                      seconds=args.seconds, drop=args.drop, seed=args.seed, port=args.port,
                      fleet=args.fleet, weights=weights,
-                     peer_args=["--detector", cam.detector, *args.peer_arg],
+                     peer_args=["--detector", cam.detector, "--identity",
+                                "frame" if world.ids == "oracle" else "track", *args.peer_arg],
                      sim_args=[*cam.argv(), *world.argv()])
 
 

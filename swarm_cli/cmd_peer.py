@@ -34,6 +34,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "= --deadline-ms: wait for every live peer)")
     p.add_argument("--summary-every", type=float, default=10.0, metavar="S",
                    help="summary event every S seconds (0: only at exit)")
+    p.add_argument("--identity", choices=("track", "frame"), default="track",
+                   help="track: name the frame's persons with this robot's tracker and the "
+                        "fleet ids the robots agree on (default); frame: trust the frame's "
+                        "track ids (a sim run with --ids oracle, or a detector that "
+                        "re-identifies)")
     p.add_argument("--detector", choices=("geometric", "pixels"), default="geometric",
                    help="the detector feeding this robot's frames: selects the bank "
                         "swarm/weights/<detector>.pt when one exists (else default.pt, with "
@@ -51,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
                          weights=args.weights, log_json=args.log_json,
                          deadline_ms=args.deadline_ms, vote_deadline_ms=args.vote_deadline_ms,
                          grace_ms=args.grace_ms,
-                         summary_every_s=args.summary_every, detector=args.detector)
+                         summary_every_s=args.summary_every, detector=args.detector,
+                         identity=args.identity)
         zconf = zenoh_config(args)
     except ValueError as exc:
         log.error("%s", exc)

@@ -156,6 +156,7 @@ def seen_msgs(draw: st.DrawFn) -> SeenMsg:
         pos=draw(f32s((k, 2), -1e3, 1e3)), vel=draw(f32s((k, 2), -10.0, 10.0)),
         std=draw(f32s(k, 0.0009765625, 10.0)), app=draw(f32s((k, 3), 0.0, 1.0)),
         born=draw(st.lists(frames, min_size=k, max_size=k)),
+        since=draw(st.lists(frames, min_size=k, max_size=k)),
     )
 
 
@@ -188,7 +189,7 @@ FIELDS: dict[str, dict[str, str]] = {
     },
     "seen": {
         **_HEADER, "humans": "ints", "det": "ints", "pos": "bin", "vel": "bin", "std": "bin",
-        "app": "bin", "born": "ints",
+        "app": "bin", "born": "ints", "since": "ints",
     },
 }
 

@@ -364,7 +364,7 @@ def seen3(**kw: Any) -> SeenMsg:
     fields: dict[str, Any] = {
         "robot": "r2", "frame": 9, "ts": 1.0, "humans": [1, 4, 7], "det": [0, 2, 5],
         "pos": [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]], "vel": np.zeros((3, 2)),
-        "std": [0.2, 0.3, 0.4], "app": np.full((3, 3), 0.5), "born": [0, 3, 9]}
+        "std": [0.2, 0.3, 0.4], "app": np.full((3, 3), 0.5), "born": [0, 3, 9], "since": [5, 3, 9]}
     return SeenMsg(**{**fields, **kw})
 
 
@@ -414,6 +414,8 @@ def test_seen_errors(value: object, reason: str, text: str) -> None:
         ("born", [0, 3], "size", "seen.born: expected 3 ints, got 2"),
         ("born", [0, 3, -1], "range", "seen.born[2]"),
         ("born", [0, 3, 2**64 - 1], "range", "seen.born[2]"),
+        ("since", [0, 3], "size", "seen.since: expected 3 ints, got 2"),
+        ("since", [0, -3, 1], "range", "seen.since[1]"),
     ],
 )
 def test_seen_association_field_errors(field: str, value: object, reason: str, text: str) -> None:

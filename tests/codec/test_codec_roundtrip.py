@@ -64,7 +64,7 @@ def make_all() -> list[codec.Message]:
                     voters=("r1", "r2"), weights=[0.0, 1.5, 0.5, 0.0]),
         SeenMsg(robot="r2", frame=120, ts=2.0, humans=[3, 7], det=[4, 1],
                 pos=[[1.5, -2.0], [7.25, 3.0]], vel=[[0.5, 0.0], [-1.0, 0.25]], std=[0.2, 0.5],
-                app=[[0.9, 0.8, 0.1], [0.1, 0.2, 0.8]], born=[12, 100]),
+                app=[[0.9, 0.8, 0.1], [0.1, 0.2, 0.8]], born=[12, 100], since=[40, 100]),
         SeenMsg(robot="r3", frame=120, ts=2.0, humans=[]),
     ]
 
@@ -128,7 +128,8 @@ def test_max_size_seen_fits() -> None:
     k = codec.MAX_DETECTIONS
     msg = SeenMsg(robot="r" * 32, frame=2**63 - 1, ts=1e9, humans=list(range(k)),
                   det=list(range(k)), pos=np.zeros((k, 2)), vel=np.zeros((k, 2)),
-                  std=np.ones(k), app=np.zeros((k, 3)), born=[2**63 - 1] * k)
+                  std=np.ones(k), app=np.zeros((k, 3)), born=[2**63 - 1] * k,
+                  since=[2**63 - 1] * k)
     payload = encode(msg)
     assert len(payload) < codec.MAX_PAYLOAD_BYTES
     assert decode_seen(payload) == msg
@@ -154,9 +155,9 @@ def test_seen_on_the_wire() -> None:
     msg = make_all()[5]
     m = msgpack.unpackb(encode(msg), raw=False)
     assert set(m) == {"v", "robot", "frame", "ts", "humans", "det", "pos", "vel", "std", "app",
-                      "born"}
+                      "born", "since"}
     assert m["v"] == SCHEMA_VERSION and m["humans"] == [3, 7] and m["det"] == [4, 1]
-    assert m["born"] == [12, 100]
+    assert m["born"] == [12, 100] and m["since"] == [40, 100]
     assert np.frombuffer(m["pos"], "<f4").tolist() == [1.5, -2.0, 7.25, 3.0]
     assert len(m["vel"]) == 16 and len(m["std"]) == 8 and len(m["app"]) == 24
     assert key_of(msg, "lab") == "swarm/lab/robot/r2/seen"

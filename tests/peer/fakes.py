@@ -33,7 +33,7 @@ def seen_msg(robot: str, frame: int, humans, ts: float = 1.0) -> SeenMsg:
     k = len(hs)
     return SeenMsg(robot=robot, frame=frame, ts=ts, humans=hs, det=list(range(k)),
                    pos=[[float(h), 1.0] for h in hs], vel=np.zeros((k, 2)), std=np.full(k, 0.3),
-                   app=np.full((k, 3), 0.5), born=[0] * k)
+                   app=np.full((k, 3), 0.5), born=[0] * k, since=[0] * k)
 
 
 def emb_msg(robot: str, frame: int, human: int, value: float = 0.1, **kw) -> EmbeddingMsg:
@@ -58,6 +58,7 @@ class FakePerception:
         self.seen: dict[int, set[int]] = {}
         self.decided: list[tuple[int, int, tuple[str, ...]]] = []
         self.recorded: list[tuple[int, int, tuple[str, ...]]] = []
+        self.renamed: list[tuple[int, int]] = []
         self.resets = 0
 
     def embed(self, obs):
@@ -79,6 +80,9 @@ class FakePerception:
 
     def record(self, frame, human, others):
         self.recorded.append((frame, human, tuple(sorted(others))))
+
+    def rename(self, old: int, new: int) -> None:
+        self.renamed.append((old, new))
 
     def reset(self):
         self.resets += 1

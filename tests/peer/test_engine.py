@@ -28,6 +28,7 @@ class Clock:
 def make(peers=("r2", "r3"), **kw):
     clock = Clock()
     out = io.StringIO()
+    kw.setdefault("identity", "frame")  # the fakes name their workers: no tracking here
     cfg = PeerConfig(robot="r1", log_json=True, **kw)
     eng = Engine(cfg, FakePerception(), EventLog("r1", json_lines=True, stream=out), clock=clock)
     for p in peers:

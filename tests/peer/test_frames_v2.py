@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from codec import FrameMsg, decode_frame, decode_seen, decode_truth, encode
+from codec import FrameMsg, decode_frame, decode_truth, encode
 from peer.frames import observation_from_msg
 from sim_bridge.bridge import FrameSource, frame_msg, keypoints_by_row, truth_msg, truth_views
 
@@ -95,27 +95,3 @@ def test_keypoints_by_row_maps_a_track_to_its_row(frames):
     rows = keypoints_by_row(obs)
     assert all(int(obs.tracks[d]) in obs.keypoints for d in rows)
     assert len(rows) == len(obs.keypoints)
-
-
-def test_seen_message_places_each_human_near_the_truth():
-    from peer.seen import seen_msg
-    from sim_bridge.world import World
-
-    w = World(scenario=1, num_robots=3, num_humans=2, ids="oracle", pose_noise=(0.0, 0.0))
-    wf = w.reset(seed=3)
-    born: dict[int, int] = {}
-    errs = []
-    for _ in range(30):
-        truth = {h.id: h.xy for h in wf.humans}
-        for o in wf.observations:
-            msg = decode_seen(encode(seen_msg(o.robot, o, 1.0, born)))
-            assert msg.humans.tolist() == o.humans() or msg.humans.tolist() == sorted(
-                set(o.humans()))
-            for h, d, p in zip(msg.humans, msg.det, msg.pos, strict=True):
-                assert o.classes[d] == 0 and o.tracks[d] == h
-                errs.append(float(np.hypot(*(p - truth[int(h)]))))
-            assert (msg.std > 0).all() and (msg.vel == 0).all()
-            assert all(born[int(h)] <= wf.frame for h in msg.humans)
-        wf = w.step()
-    assert errs and float(np.median(errs)) < 1.0
-    assert set(born.values()) <= set(range(31))

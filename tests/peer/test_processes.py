@@ -44,12 +44,16 @@ from .procs import (
 pytestmark = pytest.mark.timeout(120)
 
 ROBOTS = ["r1", "r2", "r3", "r4"]
-# Generous fixed waits: the equality test must not depend on how loaded the machine is.
-PEER_FLAGS = ["--deadline-ms", "90", "--vote-deadline-ms", "90", "--grace-ms", "90"]
+# Generous fixed waits: the equality test must not depend on how loaded the machine is. The
+# frames here carry their workers' ids (oracle sim frames, synthetic ones): the peers trust
+# them; tests/peer/test_association_processes.py runs peers that track.
+PEER_FLAGS = ["--deadline-ms", "90", "--vote-deadline-ms", "90", "--grace-ms", "90",
+              "--identity", "frame"]
 
 
 class Swarm:
-    def __init__(self, bank: str, log_dir) -> None:
+    def __init__(self, bank: str, log_dir, flags: list[str] | None = None) -> None:
+        self.flags = PEER_FLAGS if flags is None else flags
         self.bank = bank
         self.log_dir = log_dir
         self.port = free_port()
@@ -59,9 +63,9 @@ class Swarm:
 
     def argv(self, robot: str) -> list[str]:
         if robot == "r1":
-            return peer_argv(robot, listen=self.hub, weights=self.bank, extra=PEER_FLAGS)
+            return peer_argv(robot, listen=self.hub, weights=self.bank, extra=self.flags)
         return peer_argv(robot, listen=endpoint(0), connect=self.hub, weights=self.bank,
-                         extra=PEER_FLAGS)
+                         extra=self.flags)
 
     def start(self, robot: str) -> Proc:
         p = Proc(robot, self.argv(robot), self.log_dir)
@@ -75,21 +79,26 @@ class Swarm:
             self.session.close()
 
 
+def start_swarm(sw: Swarm) -> Swarm:
+    """Start the four peers (r1 the hub) and wait until each sees the three others."""
+    sw.start("r1").wait_for(lambda ev: any(e["event"] == "start" for e in ev), 60)
+    for r in ROBOTS[1:]:
+        sw.start(r)
+    for r in ROBOTS[1:]:
+        sw.procs[r].wait_for(lambda ev: any(e["event"] == "start" for e in ev), 60)
+    sw.session = open_session(sw.hub)
+    poll_until(lambda: alive_robots(sw.session) == ROBOTS, 15)
+    for r in ROBOTS:
+        sw.procs[r].wait_for(lambda ev: any(
+            e["event"] == "peers" and len(e["alive"]) == 3 for e in ev), 15)
+    return sw
+
+
 @pytest.fixture(scope="module")
 def swarm(bank_path, log_dir):
     sw = Swarm(bank_path, log_dir)
     try:
-        sw.start("r1").wait_for(lambda ev: any(e["event"] == "start" for e in ev), 60)
-        for r in ROBOTS[1:]:
-            sw.start(r)
-        for r in ROBOTS[1:]:
-            sw.procs[r].wait_for(lambda ev: any(e["event"] == "start" for e in ev), 60)
-        sw.session = open_session(sw.hub)
-        poll_until(lambda: alive_robots(sw.session) == ROBOTS, 15)
-        for r in ROBOTS:  # every peer sees the three others
-            sw.procs[r].wait_for(lambda ev: any(
-                e["event"] == "peers" and len(e["alive"]) == 3 for e in ev), 15)
-        yield sw
+        yield start_swarm(sw)
     finally:
         sw.close()
 

@@ -1,0 +1,215 @@
+"""``swarm eval association``: who is who, measured against the simulator's truth.
+
+Every robot runs what a peer runs, in process and without loss: its tracker and fleet ids
+(:class:`swarm.tracking.RobotIdentity`) on the anonymous frames of a world with pose noise,
+the other robots' track reports of the previous frame, its perception
+(:class:`swarm.runtime.RobotPerception`) keyed by the fleet ids, and the consensus of every
+robot's vote on each id. The truth (which worker each detection is) is read only to score:
+
+- ``idf1``, ``mota``, ``id_switches``: py-motmetrics over every robot-frame. Ground truth: the
+  workers a robot detects in a frame; hypotheses: the fleet ids it gives those detections; a
+  hypothesis matches the worker whose detection it names (distance 0, no other pair). All
+  robots share one accumulator, so an id is judged fleet-wide: a worker called 5 by one robot
+  and 9 by another costs IDF1.
+- ``agreement``: share of (frame, worker) pairs seen by at least two robots in which every
+  robot that sees the worker uses the same fleet id.
+- ``consensus``: share of (robot, frame, worker) with the robot seeing the worker in which the
+  consensus of the votes under the robot's id for it names the worker's true station.
+- ``consensus_oracle``: the same episodes with the simulator's ids and exact poses
+  (``ids="oracle"``, no pose noise): what perfect association would give.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from multiprocessing import get_context
+from typing import Any
+
+import numpy as np
+
+from sim_bridge.episodes import EpisodeSpec, episode_seeds
+from swarm.bundle import ModelBank
+from swarm.consensus import SimpleVote, consensus
+from swarm.runtime import RobotPerception
+from swarm.tracking import RobotIdentity
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class AssociationEvalConfig:
+    scenarios: tuple[int, ...] = (3,)
+    episodes: int = 10
+    humans: int = 3
+    robots: int = 4
+    seconds: float = 60.0
+    seed: int = 1000
+    same_clothes: bool = False
+    # Localisation error of the association run (m, degrees); the oracle run has none.
+    pose_noise_m: float = 0.10
+    pose_noise_deg: float = 2.0
+    workers: int = 1
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1 or self.humans < 1 or self.robots < 1 or self.seconds <= 0:
+            raise ValueError("episodes, humans, robots and seconds must be positive")
+        if self.pose_noise_m < 0 or self.pose_noise_deg < 0 or self.workers < 1:
+            raise ValueError("pose noise must be >= 0 and workers >= 1")
+
+    def spec(self, scenario: int, oracle: bool) -> EpisodeSpec:
+        return EpisodeSpec(scenario=scenario, robots=self.robots, humans=self.humans,
+                           seconds=self.seconds, ids="oracle" if oracle else "anonymous",
+                           pose_noise_m=0.0 if oracle else self.pose_noise_m,
+                           pose_noise_deg=0.0 if oracle else self.pose_noise_deg,
+                           same_clothes=self.same_clothes)
+
+
+@dataclass
+class EpisodeScore:
+    """Counts of one episode run; ``mot`` rows are (frame id, true ids, hyp ids, pairs)."""
+
+    agree: int = 0
+    agree_total: int = 0
+    cons_hits: int = 0
+    cons_total: int = 0
+    mot: list[tuple[int, list[int], list[int]]] = field(default_factory=list)
+    minted: int = 0
+    merged: int = 0
+
+
+def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool) -> EpisodeScore:
+    """One episode, every robot in process; ``identify``: tracker + fleet ids, else the
+    frames' own ids (oracle)."""
+    world = spec.world()
+    wf = world.reset(seed=seed)
+    robots = list(world.robot_ids)
+    R = len(robots)
+    ident = {r: RobotIdentity(r) for r in robots} if identify else {}
+    perc = {r: RobotPerception(bank, r) for r in robots}
+    c = bank.config
+    score = EpisodeScore()
+    n_frames = round(spec.seconds * 10.0)
+    for k in range(n_frames):
+        if k > 0:
+            wf = world.step()
+        labels = {int(h.id): int(h.label) for h in wf.humans}
+        obs_by: dict[str, Any] = {}
+        truth_of: dict[str, dict[int, int]] = {}  # robot -> fleet id -> true worker
+        reports = []
+        for i, (r, obs) in enumerate(zip(robots, wf.observations, strict=True)):
+            det_truth = wf.det_truth[i]
+            if identify:
+                idf = ident[r].process(obs)
+                for old, new in idf.renames.items():
+                    perc[r].rename(old, new)
+                reports.extend(idf.reports)
+                obs_by[r] = idf.obs
+                truth_of[r] = {h: int(det_truth[row]) for h, row in idf.rows.items()}
+            else:
+                obs_by[r] = obs
+                rows = np.flatnonzero(obs.classes == 0)
+                truth_of[r] = {int(obs.tracks[j]): int(det_truth[j]) for j in rows}
+        if identify:
+            for r in robots:  # no loss: every report reaches every robot for the next frame
+                ident[r].receive(reports)
+        embs: dict[int, dict[str, np.ndarray]] = {}
+        for r in robots:
+            for h, hf in perc[r].embed(obs_by[r]).items():
+                embs.setdefault(h, {})[r] = hf.embedding
+        votes: dict[int, dict[str, SimpleVote]] = {}
+        for h in sorted(embs):
+            for r in robots:
+                v = perc[r].decide(h, k, {j: e for j, e in embs[h].items() if j != r})
+                if v is not None:
+                    votes.setdefault(h, {})[r] = SimpleVote(v.pred, v.conf, v.vis)
+        for r in robots:
+            for h, w in truth_of[r].items():
+                if h not in votes or w not in labels:
+                    continue
+                score.cons_total += 1
+                pred = consensus(list(votes[h].values()), c.w_v, c.w_c).pred
+                score.cons_hits += int(pred == labels[w])
+        # Agreement and the MOT events, fleet-wide.
+        names: dict[int, set[int]] = {}
+        for r in robots:
+            for h, w in truth_of[r].items():
+                if w >= 0:
+                    names.setdefault(w, set()).add(h)
+        seen_by = {w: sum(w in truth_of[r].values() for r in robots) for w in names}
+        for w, hs in names.items():
+            if seen_by[w] >= 2:
+                score.agree_total += 1
+                score.agree += int(len(hs) == 1)
+        for i, r in enumerate(robots):
+            pairs = [(w, h) for h, w in truth_of[r].items() if w >= 0]
+            score.mot.append((k * R + i, [w for w, _ in pairs], [h for _, h in pairs]))
+    if identify:
+        score.minted = sum(ident[r].fleet.minted for r in robots)
+        score.merged = sum(ident[r].fleet.merged for r in robots)
+    return score
+
+
+def mot_metrics(scores: Sequence[EpisodeScore]) -> dict[str, float]:
+    """IDF1, MOTA and id switches of the episodes' events (py-motmetrics)."""
+    import motmetrics as mm
+
+    acc = mm.MOTAccumulator(auto_id=False)
+    offset = 0
+    for ep, s in enumerate(scores):
+        last = 0
+        for fid, gt, hyp in s.mot:
+            # Pairs: a hypothesis names exactly the detection it was given.
+            d = np.full((len(gt), len(hyp)), np.nan)
+            for j in range(len(gt)):
+                d[j, j] = 0.0
+            # Ids are unique per episode: offset them so episodes never share an id.
+            acc.update([(ep << 32) + g for g in gt], [(ep << 32) + h for h in hyp], d,
+                       frameid=offset + fid)
+            last = max(last, fid)
+        offset += last + 1 + 10_000
+    m = mm.metrics.create().compute(acc, metrics=["idf1", "mota", "num_switches"], name="all")
+    row = m.to_dict("records")[0]
+    return {"idf1": float(row["idf1"]), "mota": float(row["mota"]),
+            "id_switches": int(row["num_switches"])}
+
+
+def _job(args: tuple[ModelBank, EpisodeSpec, int, bool]) -> EpisodeScore:
+    bank, spec, seed, identify = args
+    return run_episode(bank, spec, seed, identify)
+
+
+def evaluate_association(bank: ModelBank, cfg: AssociationEvalConfig) -> list[dict[str, Any]]:
+    """One row per scenario (see the module docstring)."""
+    rows = []
+    for sc in cfg.scenarios:
+        seeds = episode_seeds(cfg.seed + 7919 * sc, cfg.episodes)
+        jobs = [(bank, cfg.spec(sc, oracle=False), s, True) for s in seeds] + \
+               [(bank, cfg.spec(sc, oracle=True), s, False) for s in seeds]
+        if cfg.workers > 1:
+            with ProcessPoolExecutor(min(cfg.workers, os.cpu_count() or 1),
+                                     mp_context=get_context("spawn")) as ex:
+                results = list(ex.map(_job, jobs))
+        else:
+            results = [_job(j) for j in jobs]
+        assoc, oracle = results[:len(seeds)], results[len(seeds):]
+        row: dict[str, Any] = {"scenario": sc, "episodes": cfg.episodes, "humans": cfg.humans,
+                               "robots": cfg.robots, "same_clothes": cfg.same_clothes}
+        row.update(mot_metrics(assoc))
+        row["agreement"] = _ratio(sum(s.agree for s in assoc), sum(s.agree_total for s in assoc))
+        row["consensus"] = _ratio(sum(s.cons_hits for s in assoc),
+                                  sum(s.cons_total for s in assoc))
+        row["consensus_oracle"] = _ratio(sum(s.cons_hits for s in oracle),
+                                         sum(s.cons_total for s in oracle))
+        row["ids_minted"] = sum(s.minted for s in assoc)
+        row["ids_merged"] = sum(s.merged for s in assoc)
+        row["config"] = asdict(cfg)
+        rows.append(row)
+    return rows
+
+
+def _ratio(a: int, b: int) -> float:
+    return a / b if b else float("nan")

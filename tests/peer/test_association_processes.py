@@ -1,0 +1,113 @@
+"""Networked peers that track and name the workers themselves compute what the in-process
+evaluation computes: with every message delivered, the same fleet ids and the same decisions
+(three workers, anonymous frames with pose noise)."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from codec import decode_frame, encode
+from peer.frames import observation_from_msg
+from peer.identity import PeerIdentity
+from sim_bridge.bridge import frame_msg
+from swarm.consensus import consensus
+
+from .procs import FramePublisher
+from .test_processes import ROBOTS, Swarm, start_swarm
+
+pytestmark = pytest.mark.timeout(180)
+
+TRACK_FLAGS = ["--deadline-ms", "90", "--vote-deadline-ms", "90", "--grace-ms", "90",
+               "--identity", "track"]
+
+
+@pytest.fixture(scope="module")
+def tracking_swarm(bank_path, log_dir):
+    sw = Swarm(bank_path, log_dir / "tracking", TRACK_FLAGS)
+    (log_dir / "tracking").mkdir(exist_ok=True)
+    try:
+        yield start_swarm(sw)
+    finally:
+        sw.close()
+
+
+def _frames(n: int, seed: int = 4) -> tuple[list[dict], list]:
+    from sim_bridge.world import World
+
+    w = World(scenario=3, num_robots=4, num_humans=3)  # anonymous ids, default pose noise
+    wf = w.reset(seed=seed)
+    out, truth = [], []
+    for k in range(n):
+        if k:
+            wf = w.step()
+        out.append({o.robot: frame_msg(o, ts=time.time()) for o in wf.observations})
+        truth.append(wf.det_truth)
+    return out, truth
+
+
+def _reference(bank: str, frames: list[dict]) -> dict:
+    """What the peers compute, in process: identity, embeddings, votes, consensus, with every
+    robot's seen of frame k reaching every other robot before frame k + 1."""
+    from peer.perception import RuntimePerception
+
+    rps = {r: RuntimePerception(r, bank) for r in ROBOTS}
+    ids = {r: PeerIdentity(r, "track") for r in ROBOTS}
+    out = {}
+    for f, fr in enumerate(frames):
+        obs, seen = {}, []
+        for r in ROBOTS:
+            own = ids[r].own_frame(observation_from_msg(decode_frame(encode(fr[r]))), 0.0)
+            for old, new in own.renames.items():
+                rps[r].rename(old, new)
+            obs[r] = own.obs
+            seen.append(own.seen)
+        for r in ROBOTS:
+            for m in seen:
+                if m.robot != r:
+                    ids[r].receive(m)
+        embs = {r: rps[r].embed(obs[r]) for r in ROBOTS}
+        humans = sorted(set().union(*[set(e) for e in embs.values()]))
+        votes = {}
+        for r in ROBOTS:
+            for h in humans:
+                others = {j: embs[j][h].emb for j in ROBOTS if j != r and h in embs[j]}
+                v = rps[r].decide(f, h, others)
+                if v is not None:
+                    votes[r, h] = v
+        for r in ROBOTS:
+            for h in humans:
+                ballots = [votes[j, h] for j in ROBOTS if (j, h) in votes]
+                if ballots:
+                    own_v = votes.get((r, h))
+                    out[r, f, h] = {"pred": consensus(ballots).pred,
+                                    "vote": None if own_v is None else own_v.pred,
+                                    "mode": None if own_v is None else own_v.mode,
+                                    "n": len(ballots)}
+    return out
+
+
+def test_tracking_peers_name_and_decide_as_the_in_process_evaluation(tracking_swarm):
+    sw = tracking_swarm
+    frames, _ = _frames(40)
+    ref = _reference(sw.bank, frames)
+    humans = {h for (_, _, h) in ref}
+    assert len(humans) >= 2, "the episode shows fewer than two workers"
+    t0 = time.time()
+    pub = FramePublisher(sw.session, frames, rate_hz=5.0).start()
+    pub.join(30)
+    assert pub.sent == len(frames)
+    want = {r: {(f, h) for (rr, f, h) in ref if rr == r} for r in ROBOTS}
+    for r in ROBOTS:
+        sw.procs[r].wait_for(
+            lambda ev, r=r: want[r] <= {(e["frame"], e["human"]) for e in ev
+                                        if e["event"] == "decision" and e["_rx"] >= t0}, 15)
+    for r in ROBOTS:
+        got = {(e["frame"], e["human"]): e for e in sw.procs[r].kind("decision")
+               if e["_rx"] >= t0}
+        assert set(got) == want[r], r  # the same fleet ids, frame by frame
+        for (f, h) in sorted(want[r]):
+            exp, e = ref[r, f, h], got[f, h]
+            assert (e["pred"], e["vote"], e["mode"], e["n"]) == (
+                exp["pred"], exp["vote"], exp["mode"], exp["n"]), (r, f, h, e, exp)

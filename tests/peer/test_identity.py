@@ -1,0 +1,61 @@
+"""The peer's identity step: seen messages carry where each worker is, in both modes, and
+round-trip to the track reports the fleet ids are made of."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from codec import decode_seen, encode
+from peer.identity import PeerIdentity, reports_of
+from sim_bridge.world import World
+
+
+def _errors(world: World, mode: str, frames: int = 30) -> tuple[list[float], PeerIdentity]:
+    wf = world.reset(seed=3)
+    idents = {r: PeerIdentity(r, mode) for r in world.robot_ids}
+    errs = []
+    for _ in range(frames):
+        truth = {h.id: h.xy for h in wf.humans}
+        sent = []
+        for i, o in enumerate(wf.observations):
+            own = idents[o.robot].own_frame(o, 1.0)
+            msg = decode_seen(encode(own.seen))
+            sent.append(msg)
+            assert msg.humans.tolist() == sorted(set(own.obs.humans()))
+            for h, d, p in zip(msg.humans, msg.det, msg.pos, strict=True):
+                assert o.classes[d] == 0 and own.obs.tracks[d] == h
+                errs.append(float(np.hypot(*(p - truth[int(wf.det_truth[i][d])]))))
+            assert (msg.std > 0).all()
+        for r in idents:
+            for msg in sent:
+                if msg.robot != r:
+                    idents[r].receive(msg)
+        wf = world.step()
+    return errs, idents
+
+
+@pytest.mark.parametrize("mode,ids", [("frame", "oracle"), ("track", "anonymous")])
+def test_seen_places_each_worker_near_the_truth(mode, ids):
+    w = World(scenario=1, num_robots=3, num_humans=2, ids=ids, pose_noise=(0.1, 2.0))
+    errs, _ = _errors(w, mode)
+    assert errs and float(np.median(errs)) < 1.0
+
+
+def test_seen_round_trips_to_track_reports():
+    w = World(scenario=1, num_robots=2, num_humans=2, ids="anonymous")
+    wf = w.reset(seed=5)
+    ident = PeerIdentity("r1")
+    for _ in range(5):
+        own = ident.own_frame(wf.observations[0], 2.0)
+        wf = w.step()
+    reps = reports_of(decode_seen(encode(own.seen)))
+    assert [r.human for r in reps] == own.seen.humans.tolist()
+    for r, h in zip(reps, own.seen.humans.tolist(), strict=True):
+        assert r.robot == "r1" and r.human == h and r.since <= own.seen.frame
+        assert r.xy.shape == (2,) and r.app.shape == (3,)
+
+
+def test_unknown_identity_mode_is_refused():
+    with pytest.raises(ValueError, match="identity"):
+        PeerIdentity("r1", "oracle")
