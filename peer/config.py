@@ -48,7 +48,7 @@ class PeerConfig:
     # The detector that produces this robot's frames ("geometric" | "pixels"): the peer does no
     # detection itself, it picks the bank trained for those detections (docs/camera.md).
     detector: str = "geometric"
-    # Who is who (peer/identity.py): "track" names the frame's persons with the robot's own
+    # Who is who (peer/worker_ids.py): "track" names the frame's persons with the robot's own
     # tracker and the fleet ids the robots agree on; "frame" trusts the frame's `track` ids
     # (the simulator's --ids oracle, or a detector node that already re-identifies).
     identity: str = "track"

@@ -40,10 +40,10 @@ from peer.config import PeerConfig
 from peer.drops import DropInjector
 from peer.frames import observation_from_msg
 from peer.gather import EMB, SEEN, VOTE, FrameGather, Round
-from peer.identity import PeerIdentity
 from peer.logs import EventLog
 from peer.membership import Membership
 from peer.perception import OwnVote, Perception
+from peer.worker_ids import WorkerIds
 from swarm.consensus import SimpleVote, consensus
 from swarm.observation import FrameObservation
 
@@ -94,8 +94,8 @@ class Engine:
         self._frame_ts: dict[int, float] = {}
         self._ready_ms: dict[int, float] = {}  # frame publication -> own embeddings sent
         self._rx_ms: dict[int, float] = {}  # frame publication -> frame taken in
-        # Tracker and fleet-wide worker ids (peer/identity.py): frames in, fleet ids out.
-        self.identity = PeerIdentity(cfg.robot, cfg.identity)
+        # Tracker and fleet-wide worker ids (peer/worker_ids.py): frames in, fleet ids out.
+        self.identity = WorkerIds(cfg.robot, cfg.identity)
         self._rows: dict[int, dict[int, int]] = {}  # frame -> fleet id -> own detection row
 
     # -- inputs ------------------------------------------------------------------------------

@@ -63,10 +63,27 @@ def measure_camera(args: argparse.Namespace) -> dict[str, Any]:
                                  "tick_keeps_up_p50", "tick_keeps_up_p99")}}
 
 
+def measure_tracking(args: argparse.Namespace) -> dict[str, Any]:
+    """Tracking + fleet ids per robot-frame: scenario 3, 3 workers, anonymous frames with the
+    default pose noise (docs/association.md)."""
+    from sim_bridge.episodes import EpisodeSpec
+    from swarm.bench import tracking_compute
+
+    world = EpisodeSpec(scenario=3, robots=args.robots, humans=3, seconds=30.0).world()
+    wf = world.reset(seed=args.seed)
+    frames = [wf.observations]
+    for _ in range(args.tracking_frames - 1):
+        frames.append(world.step().observations)
+    res = tracking_compute(frames)
+    res["source"] = "sim_bridge scenario 3, 3 workers, anonymous ids, pose noise 0.1 m / 2 deg"
+    return res
+
+
 # Name -> measurement. Keys of the JSON; extend with more functions of the same signature.
 MEASUREMENTS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "frame_compute_us": measure_frame_compute,
     "camera_us": measure_camera,
+    "tracking_us": measure_tracking,
 }
 
 # The network part (codec_us, e2e_ms, zenoh_rtt_ms) lives in peer/bench_net.py.
@@ -88,6 +105,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--camera-frames", type=int, default=40,
                    help="camera_us: world frames rendered and detected (x --robots)")
+    p.add_argument("--tracking-frames", type=int, default=300,
+                   help="tracking_us: world frames replayed (x --robots robot-frames)")
     p.add_argument("--only", nargs="*", default=None, metavar="NAME",
                    help=f"run only these measurements ({', '.join(MEASUREMENTS)})")
     p.set_defaults(func=run)

@@ -7,6 +7,8 @@
 1D-CNN, collective + consensus).
 ``swarm eval ceiling`` trains a GRU on the worker's true state instead of perception: what a
 perfect view with the same window reaches (sim_bridge.ceiling).
+``swarm eval association`` runs every robot's tracker and fleet ids on anonymous frames with
+pose noise and scores them against the truth (sim_bridge.association_eval, docs/association.md).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from typing import Any
 
 from swarm_cli.camera_args import CameraOptions, add_camera_args, camera_options
 from swarm_cli.cmd_train import add_world_args, derived_seed, world_spec
+from swarm_cli.world_args import DEFAULT_POSE_NOISE, parse_pose_noise
 
 log = logging.getLogger("swarm.eval")
 
@@ -87,6 +90,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--json", type=Path, default=None, metavar="PATH")
     q.add_argument("--threads", type=int, default=1, help="torch threads")
     q.set_defaults(func=run_ceiling)
+    q = sub.add_parser("association", help="who is who: tracking and fleet ids against the "
+                                           "truth (IDF1, MOTA, id switches, agreement)")
+    q.add_argument("--seed", type=int, default=1000, help="seed of the episodes")
+    q.add_argument("--episodes", type=int, default=10, help="episodes per scenario")
+    q.add_argument("--humans", type=int, default=3, help="workers in the hall")
+    q.add_argument("--robots", type=int, default=4)
+    q.add_argument("--scenario", type=int, nargs="+", default=[3], choices=[1, 2, 3],
+                   dest="scenarios")
+    q.add_argument("--seconds", type=float, default=60.0, help="length of one episode")
+    q.add_argument("--same-clothes", action="store_true",
+                   help="every worker in the same clothing colour: position has to carry it")
+    q.add_argument("--pose-noise", type=parse_pose_noise, default=DEFAULT_POSE_NOISE,
+                   metavar="M,DEG", help="localisation error of the association run "
+                                         "(default %(default)s; the oracle run has none)")
+    q.add_argument("--weights", default=None, help="model bank (default: packaged)")
+    q.add_argument("--workers", type=int, default=1, help="episode worker processes")
+    q.add_argument("--json", type=Path, default=None, metavar="PATH")
+    q.set_defaults(func=run_association)
     from swarm_cli.cmd_studies import register_studies
 
     register_studies(sub)
@@ -257,6 +278,35 @@ def _ceiling_cell(row: dict[str, Any]) -> str:
         return _pct(row["accuracy"])
     return (f"{_pct(row['accuracy'])} ({_pct(row['accuracy_min'])}-"
             f"{_pct(row['accuracy_max'])})")
+
+
+def run_association(args: argparse.Namespace) -> int:
+    from sim_bridge.association_eval import AssociationEvalConfig, evaluate_association
+    from swarm.bundle import ModelBank
+
+    try:
+        cfg = AssociationEvalConfig(
+            scenarios=tuple(args.scenarios), episodes=args.episodes, humans=args.humans,
+            robots=args.robots, seconds=args.seconds, seed=args.seed,
+            same_clothes=args.same_clothes, pose_noise_m=args.pose_noise[0],
+            pose_noise_deg=args.pose_noise[1], workers=args.workers)
+    except ValueError as exc:
+        print(f"swarm eval association: {exc}", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    rows = evaluate_association(ModelBank.load(args.weights), cfg)
+    print(f"Association, {cfg.humans} workers{' dressed alike' if cfg.same_clothes else ''}, "
+          f"{cfg.robots} robots, pose noise {cfg.pose_noise_m:g} m / {cfg.pose_noise_deg:g} "
+          f"deg, {cfg.episodes} episodes per scenario, seed {cfg.seed} "
+          f"({time.perf_counter() - t0:.0f} s)")
+    print("| Scenario | IDF1 | MOTA | id switches | agreement | consensus | consensus (oracle) |")
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['scenario']} | {r['idf1']:.3f} | {r['mota']:.3f} | {r['id_switches']} | "
+              f"{r['agreement']:.3f} | {_pct(r['consensus'])} | "
+              f"{_pct(r['consensus_oracle'])} |")
+    _write(args, {"rows": rows})
+    return 0
 
 
 def run_detection(args: argparse.Namespace) -> int:

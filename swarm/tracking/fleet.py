@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from swarm.tracking.tracker import GATE_CHI2, Track, gaussian_cost
+from swarm.tracking.tracker import GATE_CHI2, Track, mahalanobis2
 
 log = logging.getLogger(__name__)
 
@@ -363,7 +363,9 @@ class FleetIds:
     def _shared_std(self, t: Track) -> float:
         """The position std a report of ``t`` carries: the track's own (its larger axis) and
         this robot's localisation error."""
-        return math.sqrt(float(np.linalg.eigvalsh(t.P[:2, :2])[-1]) + self._pose_var(t))
+        a, b, d = float(t.P[0, 0]), float(t.P[0, 1]), float(t.P[1, 1])
+        largest = 0.5 * (a + d) + math.sqrt(0.25 * (a - d) ** 2 + b * b)  # 2x2 eigenvalue
+        return math.sqrt(largest + self._pose_var(t))
 
     def _predict(self, rep: TrackReport, frame: int) -> tuple[np.ndarray, float]:
         """Where ``rep``'s worker is expected at ``frame``, and the variance (m^2, per axis)."""
@@ -382,7 +384,10 @@ class FleetIds:
         if da > cfg.app_gate:
             return None
         xy, var = self._predict(rep, frame)
-        d2, logdet = gaussian_cost(t.xy - xy, t.P[:2, :2] + (var + self._pose_var(t)) * np.eye(2))
+        var += self._pose_var(t)
+        P = t.P
+        d2, logdet = mahalanobis2(float(t.s[0] - xy[0]), float(t.s[1] - xy[1]),
+                                  float(P[0, 0]) + var, float(P[0, 1]), float(P[1, 1]) + var)
         if d2 > cfg.gate_chi2:
             return None
         return float(0.5 * d2 + 0.5 * logdet + 0.5 * (da / cfg.app_sigma) ** 2)

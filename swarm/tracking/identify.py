@@ -10,8 +10,9 @@ and the peers' messages are keyed by.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -66,5 +67,7 @@ class RobotIdentity:
             if kp is not None:
                 keypoints[h] = kp
         order = np.argsort([r.human for r in reports], kind="stable")
-        return IdentifiedFrame(replace(obs, tracks=tracks, keypoints=keypoints),
-                               [reports[i] for i in order], renames, rows)
+        # A shallow copy with the two fields swapped: the arrays were validated on the way in.
+        named = copy.copy(obs)
+        named.tracks, named.keypoints = tracks, keypoints
+        return IdentifiedFrame(named, [reports[i] for i in order], renames, rows)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.classes import ObjectClass
-from swarm.geometry import floor_from_boxes
+from swarm.geometry import MIN_FORWARD_M, NOMINAL_HEIGHT_M
 from swarm.observation import FrameObservation
 
 # Floor-placement error of a person box, along the viewing ray and across it. Along it the
@@ -38,6 +38,7 @@ RANGE_SIGMA0_M = 0.22
 RANGE_SIGMA_PER_M = 0.025
 CROSS_SIGMA0_M = 0.06
 CROSS_SIGMA_PER_M = 0.005
+PERSON_HEIGHT_M = NOMINAL_HEIGHT_M[ObjectClass.HUMAN]
 
 
 @dataclass(frozen=True)
@@ -69,16 +70,36 @@ def ray_covariance(range_m: float, ray_rad: float) -> np.ndarray:
 
 
 def measure_persons(obs: FrameObservation) -> list[PersonMeasurement]:
-    """Every person detection of ``obs`` placed on the floor (row order)."""
-    rows = np.flatnonzero(obs.classes == ObjectClass.HUMAN)
-    if len(rows) == 0:
+    """Every person detection of ``obs`` placed on the floor (row order).
+
+    The same flat-floor placement as :func:`swarm.geometry.floor_from_boxes`, in plain floats:
+    a frame has a handful of persons, and NumPy's per-call overhead would dominate.
+    """
+    rows = np.flatnonzero(obs.classes == ObjectClass.HUMAN).tolist()
+    if not rows:
         return []
-    fp = floor_from_boxes(obs.boxes_px[rows], obs.classes[rows], obs.camera, obs.pose)
-    xs, ys, rngs = fp.world_x_m.tolist(), fp.world_y_m.tolist(), fp.range_m.tolist()
-    rays = (fp.bearing_rad + float(obs.pose[2])).tolist()
+    cam = obs.camera
+    px, py, yaw = (float(v) for v in obs.pose[:3])
+    c, s = math.cos(yaw), math.sin(yaw)
+    boxes = obs.boxes_px[rows].tolist()
     colors = obs.colors[rows].astype(np.float64)
-    return [PersonMeasurement(row=int(r), local=int(obs.tracks[r]),
-                              xy=np.array([xs[i], ys[i]]),
-                              cov=ray_covariance(rngs[i], rays[i]), app=colors[i],
-                              range_m=rngs[i], conf=float(obs.confs[r]))
-            for i, r in enumerate(rows.tolist())]
+    out = []
+    for i, r in enumerate(rows):
+        x1, y1, x2, y2 = boxes[i]
+        u, dv = 0.5 * (x1 + x2), y2 - cam.cy_px
+        if dv > 0.0:  # the box bottom below the horizon: range from the floor contact
+            z = cam.fy_px * cam.mount_height_m / dv
+        else:  # at or above it: from the box height and a person's nominal height
+            z = cam.fy_px * PERSON_HEIGHT_M / max(y2 - y1, 1.0)
+        z = max(z, MIN_FORWARD_M)
+        right = (u - cam.cx_px) * z / cam.fx_px
+        rng = math.hypot(z, right)
+        if rng > cam.range_m:
+            z, right, rng = z * cam.range_m / rng, right * cam.range_m / rng, cam.range_m
+        fwd, left = z, -right
+        out.append(PersonMeasurement(
+            row=int(r), local=int(obs.tracks[r]),
+            xy=np.array([px + c * fwd - s * left, py + s * fwd + c * left]),
+            cov=ray_covariance(rng, yaw + math.atan2(left, fwd)), app=colors[i], range_m=rng,
+            conf=float(obs.confs[r])))
+    return out

@@ -94,18 +94,12 @@ class Track:
         return float(np.sqrt(max(self.P[0, 0], self.P[1, 1])))
 
 
-def _mahalanobis2(dx: float, dy: float, sxx: float, sxy: float, syy: float
-                  ) -> tuple[float, float]:
+def mahalanobis2(dx: float, dy: float, sxx: float, sxy: float, syy: float
+                 ) -> tuple[float, float]:
     """Squared Mahalanobis distance of (dx, dy) under [[sxx, sxy], [sxy, syy]], and the
     covariance's log-determinant."""
     det = sxx * syy - sxy * sxy
     return (dx * dx * syy - 2.0 * dx * dy * sxy + dy * dy * sxx) / det, math.log(det)
-
-
-def gaussian_cost(dxy: np.ndarray, cov: np.ndarray) -> tuple[float, float]:
-    """:func:`_mahalanobis2` of an offset (2,) under a 2x2 covariance."""
-    return _mahalanobis2(float(dxy[0]), float(dxy[1]), float(cov[0, 0]), float(cov[0, 1]),
-                         float(cov[1, 1]))
 
 
 class PersonTracker:
@@ -169,7 +163,7 @@ class PersonTracker:
                 da = math.dist(app, t.app)
                 if da > cfg.app_gate:
                     continue
-                d2, logdet = _mahalanobis2(mx - tx, my - ty, pxx + rxx, pxy + rxy, pyy + ryy)
+                d2, logdet = mahalanobis2(mx - tx, my - ty, pxx + rxx, pxy + rxy, pyy + ryy)
                 if d2 > cfg.gate_chi2:
                     continue
                 # Negative log-likelihood up to a constant: the log-det term keeps a vague

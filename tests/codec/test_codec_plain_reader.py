@@ -91,6 +91,7 @@ def test_hand_built_payloads_from_the_docs_decode() -> None:
     assert isinstance(decision, DecisionMsg) and decision.voters == ("cam7",)
     seen = decode_seen(msgpack.packb({
         **head, "humans": [1, 4], "det": [0, 3], "pos": f32(1, 2, 3, 4), "vel": f32(0, 0, 0, 0),
-        "std": f32(0.2, 0.4), "app": f32(0.9, 0.8, 0.1, 0.1, 0.2, 0.8), "born": [0, 7], "since": [3, 7],
+        "std": f32(0.2, 0.4), "app": f32(0.9, 0.8, 0.1, 0.1, 0.2, 0.8), "born": [0, 7],
+        "since": [3, 7],
     }, use_bin_type=True))
     assert seen.humans.tolist() == [1, 4] and seen.pos.tolist() == [[1, 2], [3, 4]]

@@ -10,7 +10,7 @@ import pytest
 
 from codec import decode_frame, encode
 from peer.frames import observation_from_msg
-from peer.identity import PeerIdentity
+from peer.worker_ids import WorkerIds
 from sim_bridge.bridge import frame_msg
 from swarm.consensus import consensus
 
@@ -53,7 +53,7 @@ def _reference(bank: str, frames: list[dict]) -> dict:
     from peer.perception import RuntimePerception
 
     rps = {r: RuntimePerception(r, bank) for r in ROBOTS}
-    ids = {r: PeerIdentity(r, "track") for r in ROBOTS}
+    ids = {r: WorkerIds(r, "track") for r in ROBOTS}
     out = {}
     for f, fr in enumerate(frames):
         obs, seen = {}, []

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from codec import decode_seen, encode
-from peer.identity import PeerIdentity, reports_of
+from peer.worker_ids import WorkerIds, reports_of
 from sim_bridge.world import World
 
 
-def _errors(world: World, mode: str, frames: int = 30) -> tuple[list[float], PeerIdentity]:
+def _errors(world: World, mode: str, frames: int = 30) -> tuple[list[float], WorkerIds]:
     wf = world.reset(seed=3)
-    idents = {r: PeerIdentity(r, mode) for r in world.robot_ids}
+    idents = {r: WorkerIds(r, mode) for r in world.robot_ids}
     errs = []
     for _ in range(frames):
         truth = {h.id: h.xy for h in wf.humans}
@@ -45,7 +45,7 @@ def test_seen_places_each_worker_near_the_truth(mode, ids):
 def test_seen_round_trips_to_track_reports():
     w = World(scenario=1, num_robots=2, num_humans=2, ids="anonymous")
     wf = w.reset(seed=5)
-    ident = PeerIdentity("r1")
+    ident = WorkerIds("r1")
     for _ in range(5):
         own = ident.own_frame(wf.observations[0], 2.0)
         wf = w.step()
@@ -58,4 +58,4 @@ def test_seen_round_trips_to_track_reports():
 
 def test_unknown_identity_mode_is_refused():
     with pytest.raises(ValueError, match="identity"):
-        PeerIdentity("r1", "oracle")
+        WorkerIds("r1", "oracle")

@@ -63,7 +63,7 @@ def reports_of(msg: SeenMsg) -> list[TrackReport]:
                                               msg.since.tolist(), strict=True))]
 
 
-class PeerIdentity:
+class WorkerIds:
     """One robot's identity step (see the module docstring)."""
 
     def __init__(self, robot: str, mode: str = "track") -> None:
