@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-SCHEMA_VERSION = 1
+# 2: decision carries `frame_ts`, the source timestamp of the decided frame (docs/wire.md).
+SCHEMA_VERSION = 2
 
 EMBEDDING_DIM = 128
 NUM_ACTIONS = 4

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from codec.base import WireMessage
-from codec.check import F32, check_f32, check_id, check_int
+from codec.check import F32, check_f32, check_float, check_id, check_int
 from codec.constants import MAX_HUMAN_ID, MAX_ROBOTS, NUM_ACTIONS, SCHEMA_VERSION
 from codec.errors import fail
 from codec.mode import parse_mode
@@ -25,7 +25,8 @@ from codec.wire import (
     wire_type,
 )
 
-_KEYS = ("v", "robot", "human", "frame", "ts", "pred", "mode", "n", "voters", "weights")
+_KEYS = ("v", "robot", "human", "frame", "ts", "frame_ts", "pred", "mode", "n", "voters",
+         "weights")
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -33,7 +34,9 @@ class DecisionMsg(WireMessage):
     """Consensus action `pred` for `human`, from the votes of the n robots in `voters`.
 
     `mode` is the publishing robot's active model mode, `weights` the consensus weight
-    w(a) of each action (non-negative, argmax is normally `pred`).
+    w(a) of each action (non-negative, argmax is normally `pred`). `frame_ts` is the source
+    timestamp of the robot's own frame the decision is about (the frame message's `ts`), `ts`
+    the decision's publication time: a reader sees how old the decided frame is.
     """
 
     KIND: ClassVar[str] = "decision"
@@ -42,6 +45,7 @@ class DecisionMsg(WireMessage):
     human: int
     frame: int
     ts: float
+    frame_ts: float
     pred: int
     mode: str
     n: int
@@ -52,6 +56,7 @@ class DecisionMsg(WireMessage):
     def __post_init__(self) -> None:
         self._check_header()
         self._set("human", check_int(self.human, "decision.human", 0, MAX_HUMAN_ID))
+        self._set("frame_ts", check_float(self.frame_ts, "decision.frame_ts", 0.0))
         self._set("pred", check_int(self.pred, "decision.pred", 0, NUM_ACTIONS - 1))
         parse_mode(self.mode, "decision.mode")
         n = check_int(self.n, "decision.n", 1, MAX_ROBOTS)
@@ -74,6 +79,7 @@ class DecisionMsg(WireMessage):
         return {
             **self.header(),
             "human": self.human,
+            "frame_ts": self.frame_ts,
             "pred": self.pred,
             "mode": self.mode,
             "n": self.n,
@@ -94,6 +100,7 @@ def _from_map(m: dict[Any, Any]) -> DecisionMsg:
         human=get_int(m, "human", w),
         frame=get_int(m, "frame", w),
         ts=get_float(m, "ts", w),
+        frame_ts=get_float(m, "frame_ts", w),
         pred=get_int(m, "pred", w),
         mode=get_str(m, "mode", w),
         n=get_int(m, "n", w),

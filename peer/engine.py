@@ -318,10 +318,11 @@ class Engine:
             res = consensus(ballots)
             mode = own[h].mode if h in own else self.modes.get(h, "ego")
             ts = self.wall()
-            self._send(DecisionMsg(robot=self.me, human=h, frame=rnd.frame, ts=ts, pred=res.pred,
-                                   mode=mode, n=res.n, voters=tuple(voters),
-                                   weights=res.weights.astype(np.float32)))
             frame_ts = self._frame_ts.get(rnd.frame)
+            self._send(DecisionMsg(robot=self.me, human=h, frame=rnd.frame, ts=ts,
+                                   frame_ts=frame_ts if frame_ts is not None else ts,
+                                   pred=res.pred, mode=mode, n=res.n, voters=tuple(voters),
+                                   weights=res.weights.astype(np.float32)))
             lat = (ts - frame_ts) * 1000.0 if frame_ts is not None else None
             if not decided and lat is not None and math.isfinite(lat):
                 self.latencies.append(lat)

@@ -34,7 +34,7 @@ def test_plain_msgpack_and_struct_read_an_embedding() -> None:
     msg = sample_embedding()
     m = msgpack.unpackb(encode(msg), raw=False)
     assert set(m) == {"v", "robot", "human", "frame", "ts", "emb", "vis"}
-    assert m["v"] == 1 and m["robot"] == "r3" and m["human"] == 5 and m["frame"] == 77
+    assert m["v"] == 2 and m["robot"] == "r3" and m["human"] == 5 and m["frame"] == 77
     assert isinstance(m["emb"], bytes) and len(m["emb"]) == 4 * EMBEDDING_DIM
     values = struct.unpack(f"<{EMBEDDING_DIM}f", m["emb"])
     assert np.array_equal(np.array(values, dtype=np.float32), msg.emb)
@@ -59,7 +59,7 @@ def f32(*values: float) -> bytes:
 
 def test_hand_built_payloads_from_the_docs_decode() -> None:
     """An outside tool writing exactly what docs/wire.md says is accepted."""
-    head = {"v": 1, "robot": "cam7", "frame": 10, "ts": 1.7e9}
+    head = {"v": 2, "robot": "cam7", "frame": 10, "ts": 1.7e9}
     emb = decode_embedding(msgpack.packb(
         {**head, "human": 1, "emb": np.zeros(128, "<f4").tobytes(), "vis": 1}
     ))
@@ -72,7 +72,7 @@ def test_hand_built_payloads_from_the_docs_decode() -> None:
     }, use_bin_type=True))
     assert frame.box.tolist() == [[1, 2, 3, 4], [5, 6, 7, 8]] and frame.kp[1].shape == (17, 3)
     truth = decode_truth(msgpack.packb({
-        "v": 1, "robot": "sim", "frame": 10, "ts": 1.0,
+        "v": 2, "robot": "sim", "frame": 10, "ts": 1.0,
         "humans": [{"human": 1, "pos": f32(2.5, 3.5), "label": 3, "future": [3, 3, 0]}],
     }, use_bin_type=True))
     assert truth.humans[0].future.tolist() == [3, 3, 0]
@@ -82,7 +82,8 @@ def test_hand_built_payloads_from_the_docs_decode() -> None:
     }, use_bin_type=True))
     assert vote.n_robots == 4
     decision = decode_decision(msgpack.packb({
-        **head, "human": 1, "pred": 2, "mode": "ego", "n": 1, "voters": ["cam7"],
+        **head, "human": 1, "frame_ts": 1.7e9 - 0.01, "pred": 2, "mode": "ego", "n": 1,
+        "voters": ["cam7"],
         "weights": f32(0, 0, 1, 0),
     }, use_bin_type=True))
     assert isinstance(decision, DecisionMsg) and decision.voters == ("cam7",)

@@ -138,7 +138,7 @@ def test_mutated_payload_rejected_with_reason(case: tuple[str, dict[str, Any], s
         ("robot", "r" * 33, "range", "embedding.robot"),
         ("robot", "r1\n", "range", "embedding.robot"),
         ("robot", "r/1", "range", "embedding.robot"),
-        ("v", 2, "version", "embedding.v: expected schema version 1, got 2"),
+        ("v", 1, "version", "embedding.v: expected schema version 2, got 1"),
         ("v", True, "schema", "embedding.v: expected int, got bool"),
         ("v", 1.0, "schema", "embedding.v: expected int, got float"),
         ("human", True, "schema", "embedding.human: expected int, got bool"),
@@ -159,7 +159,7 @@ def test_embedding_field_errors(field: str, value: object, reason: str, text: st
 
 
 def test_wrong_version_reported_before_other_problems() -> None:
-    err = reject("embedding", {"v": 2, "something": "else"})
+    err = reject("embedding", {"v": 1, "something": "else"})
     assert err.reason == "version"
 
 
@@ -302,7 +302,7 @@ def vote_map() -> dict[str, Any]:
 
 
 def decision_map() -> dict[str, Any]:
-    return wire(DecisionMsg(robot="r1", human=0, frame=0, ts=0.0, pred=0, mode="collective-2",
+    return wire(DecisionMsg(robot="r1", human=0, frame=0, ts=0.0, frame_ts=0.0, pred=0, mode="collective-2",
                             n=2, voters=("r1", "r2"), weights=[1, 0, 0, 0]))
 
 
@@ -387,7 +387,7 @@ def test_constructors_validate() -> None:
         EmbeddingMsg(robot="r1", human=np.int64(3), frame=0, ts=0.0, emb=emb, vis=np.bool_(1))
     assert info.value.reason == "schema"
     with pytest.raises(CodecError) as info:
-        EmbeddingMsg(robot="r1", human=0, frame=0, ts=0.0, emb=emb, vis=0, v=2)
+        EmbeddingMsg(robot="r1", human=0, frame=0, ts=0.0, emb=emb, vis=0, v=1)
     assert info.value.reason == "version"
     with pytest.raises(CodecError) as info:
         TruthMsg(frame=0, ts=0.0, humans=({"human": 1},))  # type: ignore[arg-type]

@@ -59,7 +59,7 @@ def make_all() -> list[codec.Message]:
         EmbeddingMsg(robot="r2", human=3, frame=120, ts=2.0, emb=emb, vis=0.5),
         VoteMsg(robot="r2", human=3, frame=120, ts=2.0, pred=1, conf=0.8, vis=0.5,
                 mode="collective-3", probs=[0.1, 0.8, 0.05, 0.05]),
-        DecisionMsg(robot="r2", human=3, frame=120, ts=2.0, pred=1, mode="ego", n=2,
+        DecisionMsg(robot="r2", human=3, frame=120, ts=2.0, frame_ts=1.9, pred=1, mode="ego", n=2,
                     voters=("r1", "r2"), weights=[0.0, 1.5, 0.5, 0.0]),
         SeenMsg(robot="r2", frame=120, ts=2.0, humans=[3, 7]),
         SeenMsg(robot="r3", frame=120, ts=2.0, humans=[]),
@@ -139,7 +139,7 @@ def test_truth_defaults() -> None:
 def test_seen_on_the_wire_is_a_plain_int_array() -> None:
     msg = make_all()[5]
     m = msgpack.unpackb(encode(msg), raw=False)
-    assert m == {"v": 1, "robot": "r2", "frame": 120, "ts": 2.0, "humans": [3, 7]}
+    assert m == {"v": SCHEMA_VERSION, "robot": "r2", "frame": 120, "ts": 2.0, "humans": [3, 7]}
     assert key_of(msg, "lab") == "swarm/lab/robot/r2/seen"
     empty = decode_seen(encode(make_all()[6]))
     assert empty.humans.dtype == np.int64 and empty.humans.shape == (0,)
