@@ -37,6 +37,7 @@ from codec import (
     parse_key,
 )
 from peer import guard as G
+from peer.budget import SenderBudget
 from peer.config import PeerConfig
 from peer.drops import DropInjector
 from peer.frames import observation_from_msg
@@ -72,6 +73,9 @@ class Engine:
         self.drops = DropInjector(cfg.drop, cfg.seed, cfg.robot)
         self.gather = FrameGather(deadline_s=cfg.deadline_s, vote_deadline_s=cfg.vote_deadline_s,
                                   grace_s=cfg.grace_s)
+        self.budget = SenderBudget(clock)
+        # Set by the node: someone else publishes on our keys (a clone of this robot id?).
+        self.on_spoof: Callable[[], None] | None = None
         self.outbox: list[Message] = []
         # Set by the node: publish the outbox now (the `seen` message must not wait for the GCN).
         self.publish_now: Callable[[], None] | None = None
@@ -107,6 +111,7 @@ class Engine:
                 self.events.peers(self.membership.peers(), joined=parsed.robot)
         elif self.membership.delete(parsed.robot):
             self.gather.peer_left(parsed.robot)
+            self.budget.forget(parsed.robot)
             self.events.peers(self.membership.peers(), left=parsed.robot)
             self._run_steps(self.clock())
 
@@ -125,7 +130,7 @@ class Engine:
                 if parsed.robot == self.me:
                     self._own_frame(key, payload, now)
             elif parsed.kind in (EMB, VOTE, SEEN):
-                self._other(parsed.kind, parsed.robot, key, payload, now)
+                self._other(parsed.kind, parsed.robot, parsed.human, key, payload, now)
         except Exception:  # a bug must not kill the robot: count, log, go on
             self.errors += 1
             log.exception("%s: error handling %s", self.me, key)
@@ -212,6 +217,7 @@ class Engine:
         self.episodes += 1
         self.gather.reset()
         self.guard.reset()
+        self.budget.reset()
         self.perception.reset()
         self._own_votes.clear()
         self._frame_ts.clear()
@@ -221,12 +227,23 @@ class Engine:
         self.last_frame = None
 
     # -- other robots' messages --------------------------------------------------------------
-    def _other(self, kind: str, robot: str, key: str, payload: bytes, now: float) -> None:
+    def _other(self, kind: str, robot: str, key_human: int | None, key: str, payload: bytes,
+               now: float) -> None:
         if robot == self.me:
             # Our subscriber takes remote samples only: this is someone else on our keys.
             self.guard.reject(G.SPOOF, kind, f"remote sample on our own key {key}")
+            if self.on_spoof is not None:
+                self.on_spoof()
             return
         if self.drops.drop(kind):
+            return
+        # The cheap checks first, from the key alone: a flood must not cost decoding.
+        if not self.membership.is_alive(robot):
+            self.guard.reject(G.UNKNOWN_ROBOT, kind, f"robot {robot!r} holds no liveliness token")
+            return
+        shed = self.budget.pre(kind, robot, key_human)
+        if shed is not None:
+            self.guard.reject(shed, kind, f"{robot} on {key}: beyond what it announced")
             return
         try:
             msg = decode_sample(key, payload)
@@ -240,9 +257,21 @@ class Engine:
                                   frame=int(msg.frame), human=h)
         if reason is not None:
             return
+        f = int(msg.frame)
+        if kind == SEEN:
+            humans = frozenset(int(x) for x in msg.humans.tolist())
+            self.budget.announce(robot, f, humans)
+            taken = self.gather.restrict(robot, f, humans)
+            if taken:
+                self.guard.reject(G.UNANNOUNCED, kind, f"{taken} message(s) of {robot} frame {f} "
+                                  "about humans its seen does not name", count=taken)
+        else:
+            shed = self.budget.admit(kind, robot, f, h)
+            if shed is not None:
+                self.guard.reject(shed, kind, f"{robot} frame {f} human {h}")
+                return
         self.rx[kind] += 1
         item = msg.emb if kind == EMB else msg.humans.tolist() if kind == SEEN else msg
-        f = int(msg.frame)
         self.gather.add(kind, robot, f, h, item, now)
         rnd = self.gather.rounds.get(f)
         if kind == EMB and rnd is not None and rnd.decided and robot in rnd.emb.get(h, {}):

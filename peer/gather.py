@@ -413,6 +413,27 @@ class FrameGather:
             del self.pending[min(self.pending)]
         return True
 
+    def restrict(self, robot: str, frame: int, humans: frozenset[int]) -> int:
+        """``robot``'s ``seen`` of ``frame`` names ``humans``: take back what it sent of that
+        frame about anyone else (admitted before the ``seen`` came: the budget, peer/budget.py,
+        could not tell yet). Returns how many messages were taken back."""
+        n = 0
+        buf = self.pending.get(frame)
+        if buf:
+            keep = [it for it in buf if not (it[1] == robot and it[0] != SEEN
+                                            and it[2] not in humans)]
+            n += len(buf) - len(keep)
+            self.pending[frame] = keep
+        rnd = self.rounds.get(frame)
+        if rnd is not None and rnd.phase != PHASE_DONE:
+            for table in (rnd.emb, rnd.votes):
+                for h in [h for h, by in table.items() if robot in by and h not in humans]:
+                    del table[h][robot]
+                    n += 1
+                    if not table[h]:
+                        del table[h]
+        return n
+
     def peer_left(self, robot: str) -> None:
         for rnd in self.rounds.values():
             rnd.expected.discard(robot)

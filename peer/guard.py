@@ -32,9 +32,17 @@ UNKNOWN_ROBOT = "unknown_robot"  # no liveliness token for that robot
 STALE = "stale"  # frame far behind the newest one
 FUTURE = "future"  # frame far ahead of the newest one
 REPLAY = "replay"  # (robot, human, frame, kind) seen before
+FLOOD = "flood"  # beyond the sender's budget (peer/budget.py)
+UNANNOUNCED = "unannounced"  # about a human the sender did not announce in its `seen`
+OVERLOAD = "overload"  # our receive queue was full: shed in the Zenoh callback (peer/node.py)
+LATE = "late"  # own frame (or its round) more than the bound behind the newest one
+FRAME_JUMP = "frame_jump"  # own frame index jumped, from a source we do not follow
+SOURCE = "source"  # own frame from a source other than the one we follow (no jump)
 REASONS = (UNDECODABLE, VERSION, SCHEMA, SIZE, RANGE, NONFINITE, KEY, MISMATCH, SPOOF,
-           UNKNOWN_ROBOT, STALE, FUTURE, REPLAY)
-_LOUD = frozenset({UNDECODABLE, VERSION, SCHEMA, SIZE, RANGE, NONFINITE, MISMATCH, SPOOF})
+           UNKNOWN_ROBOT, STALE, FUTURE, REPLAY, FLOOD, UNANNOUNCED, OVERLOAD, LATE, FRAME_JUMP,
+           SOURCE)
+_LOUD = frozenset({UNDECODABLE, VERSION, SCHEMA, SIZE, RANGE, NONFINITE, MISMATCH, SPOOF,
+                   FLOOD, UNANNOUNCED, OVERLOAD, FRAME_JUMP, SOURCE})
 
 
 class RateLimitedLog:
@@ -77,8 +85,8 @@ class Guard:
         self._rl = RateLimitedLog(log, log_rate_per_s, clock)
 
     # -- bookkeeping -------------------------------------------------------------------------
-    def reject(self, reason: str, kind: str, detail: str = "") -> None:
-        self.by_reason[reason] += 1
+    def reject(self, reason: str, kind: str, detail: str = "", count: int = 1) -> None:
+        self.by_reason[reason] += count
         # Malformed or forged input is worth a warning; stale / unknown / replayed traffic is
         # what a lossy, churning network produces anyway: debug.
         level = logging.WARNING if reason in _LOUD else logging.DEBUG

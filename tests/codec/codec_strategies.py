@@ -126,7 +126,8 @@ def decision_msgs(draw: st.DrawFn) -> DecisionMsg:
     voters = draw(st.lists(ids, min_size=1, max_size=5, unique=True))
     return DecisionMsg(
         robot=draw(ids), human=draw(humans), frame=draw(frames), ts=draw(stamps),
-        frame_ts=draw(stamps), pred=draw(labels), mode=draw(modes), n=len(voters), voters=tuple(voters),
+        frame_ts=draw(stamps), pred=draw(labels), mode=draw(modes), n=len(voters),
+        voters=tuple(voters),
         weights=draw(f32s(4, 0.0, 10.0)),
     )
 

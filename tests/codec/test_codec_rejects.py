@@ -302,8 +302,8 @@ def vote_map() -> dict[str, Any]:
 
 
 def decision_map() -> dict[str, Any]:
-    return wire(DecisionMsg(robot="r1", human=0, frame=0, ts=0.0, frame_ts=0.0, pred=0, mode="collective-2",
-                            n=2, voters=("r1", "r2"), weights=[1, 0, 0, 0]))
+    return wire(DecisionMsg(robot="r1", human=0, frame=0, ts=0.0, frame_ts=0.0, pred=0,
+                            mode="collective-2", n=2, voters=("r1", "r2"), weights=[1, 0, 0, 0]))
 
 
 @pytest.mark.parametrize(
