@@ -38,6 +38,9 @@ class PeerConfig:
     stale_frames: int = 20
     # ... and this many ahead of it as implausible (bounds the buffer a liar could fill).
     future_frames: int = 50
+    # Own frames (and their rounds) more than this many frames behind the newest one received
+    # are dropped undecided, counted `late` (peer/freshness.py).
+    late_frames: int = 2
     # A summary event every this many seconds (0: only at exit).
     summary_every_s: float = 10.0
     # At most this many rejection log lines per reason per second window.
@@ -68,6 +71,10 @@ class PeerConfig:
             setattr(self, name, v)
         if int(self.stale_frames) < 1 or int(self.future_frames) < 1:
             raise ValueError("stale_frames and future_frames must be >= 1")
+        if not 1 <= int(self.late_frames) < int(self.stale_frames):
+            raise ValueError(f"--late-frames must be within 1..{int(self.stale_frames) - 1}, "
+                             f"got {self.late_frames}")
+        self.late_frames = int(self.late_frames)
         if float(self.summary_every_s) < 0:
             raise ValueError("summary_every_s must be >= 0")
         if float(self.log_rate_per_s) <= 0:

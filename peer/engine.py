@@ -30,9 +30,11 @@ from codec import (
     CodecError,
     DecisionMsg,
     EmbeddingMsg,
+    FrameMsg,
     Message,
     SeenMsg,
     VoteMsg,
+    decode_frame,
     decode_sample,
     parse_key,
 )
@@ -40,7 +42,11 @@ from peer import guard as G
 from peer.budget import SenderBudget
 from peer.config import PeerConfig
 from peer.drops import DropInjector
+from peer.follow import RESTART as FOLLOW_RESTART
+from peer.follow import TAKE as FOLLOW_TAKE
+from peer.follow import FrameFollower
 from peer.frames import observation_from_msg
+from peer.freshness import Freshness
 from peer.gather import EMB, SEEN, VOTE, FrameGather, Round
 from peer.logs import EventLog
 from peer.membership import Membership
@@ -74,6 +80,11 @@ class Engine:
         self.gather = FrameGather(deadline_s=cfg.deadline_s, vote_deadline_s=cfg.vote_deadline_s,
                                   grace_s=cfg.grace_s)
         self.budget = SenderBudget(clock)
+        self.follower = FrameFollower(stale_frames=cfg.stale_frames,
+                                      future_frames=cfg.future_frames)
+        self.freshness = Freshness(cfg.late_frames, cfg.deadline_s + cfg.vote_deadline_s)
+        self.newest_frame: int | None = None  # newest own frame index taken in (this episode)
+        self.episode_start: int | None = None
         # Set by the node: someone else publishes on our keys (a clone of this robot id?).
         self.on_spoof: Callable[[], None] | None = None
         self.outbox: list[Message] = []
@@ -115,7 +126,9 @@ class Engine:
             self.events.peers(self.membership.peers(), left=parsed.robot)
             self._run_steps(self.clock())
 
-    def on_sample(self, key: str, payload: bytes) -> None:
+    def on_sample(self, key: str, payload: bytes, source: str | None = None) -> None:
+        """One sample; ``source``: the publisher's Zenoh id from the sample's source info (own
+        frames only, peer/follow.py)."""
         now = self.clock()
         try:
             parsed = parse_key(key)
@@ -128,12 +141,21 @@ class Engine:
         try:
             if parsed.kind == "frame":
                 if parsed.robot == self.me:
-                    self._own_frame(key, payload, now)
+                    self._own_frames([(payload, source)], now)
             elif parsed.kind in (EMB, VOTE, SEEN):
                 self._other(parsed.kind, parsed.robot, parsed.human, key, payload, now)
         except Exception:  # a bug must not kill the robot: count, log, go on
             self.errors += 1
             log.exception("%s: error handling %s", self.me, key)
+
+    def on_own_frames(self, batch: list[tuple[bytes, str | None]]) -> None:
+        """Own frames that were waiting together (payload, source): the older ones of a
+        backlog are dropped as late, the newest decided (peer/freshness.py)."""
+        try:
+            self._own_frames(batch, self.clock())
+        except Exception:
+            self.errors += 1
+            log.exception("%s: error handling own frames", self.me)
 
     def poll(self) -> None:
         """Advance rounds whose deadline has passed."""
@@ -143,28 +165,50 @@ class Engine:
         return self.gather.next_deadline(self.clock())
 
     # -- own frames --------------------------------------------------------------------------
-    def _own_frame(self, key: str, payload: bytes, now: float) -> None:
-        try:
-            msg = decode_sample(key, payload)
-        except CodecError as exc:
-            self.guard.reject(exc.reason, "frame", str(exc))
-            return
-        f = int(msg.frame)
-        if self.last_frame is not None and f <= self.last_frame:
-            if f == 0 or f < self.last_frame - self.cfg.stale_frames:
+    def _own_frames(self, batch: list[tuple[bytes, str | None]], now: float) -> None:
+        taken: list[FrameMsg] = []
+        for payload, source in batch:
+            try:
+                msg = decode_frame(payload)
+            except CodecError as exc:
+                self.guard.reject(exc.reason, "frame", str(exc))
+                continue
+            if msg.robot != self.me:
+                self.guard.reject(G.MISMATCH, "frame", f"payload robot {msg.robot!r}")
+                continue
+            f = int(msg.frame)
+            verdict = self.follower.judge(f, source, now)
+            if verdict == FOLLOW_RESTART:
                 self._new_episode(f)
-            elif f == self.last_frame:
-                self.guard.reject(G.REPLAY, "frame", f"own frame {f} again")
-                return
+                taken = [msg]
+            elif verdict == FOLLOW_TAKE:
+                taken.append(msg)
             else:
-                self.guard.reject(G.STALE, "frame", f"own frame {f} after {self.last_frame}")
-                return
+                self.guard.reject(verdict, "frame", f"own frame {f} (newest {self.follower.last}"
+                                  f", source {source or 'anonymous'})")
+        if not taken:
+            return
+        newest = max(int(m.frame) for m in taken)
+        self.newest_frame = newest if self.newest_frame is None else max(newest,
+                                                                         self.newest_frame)
+        self.guard.advance(self.newest_frame)
+        for msg in taken:
+            f = int(msg.frame)
+            if (self.freshness.stale_index(f, self.newest_frame)
+                    or self.freshness.frame_late(f, float(msg.ts), self.wall(), now)):
+                self.guard.reject(G.LATE, "frame", f"own frame {f}, newest {self.newest_frame}, "
+                                  f"{(self.wall() - float(msg.ts)) * 1000:.0f} ms after its ts")
+                self._run_steps(now, force_before=f)  # rounds that old are late too
+                continue
+            self._own_frame(msg, now)
+
+    def _own_frame(self, msg: FrameMsg, now: float) -> None:
+        f = int(msg.frame)
         self.frames_received += 1
         self.rx["frame"] += 1
         # A newer own frame ends whatever is still gathering for older ones.
         self._run_steps(now, force_before=f)
         self.last_frame = f
-        self.guard.advance(f)
         self._frame_ts[f] = float(msg.ts)
         self._rx_ms[f] = (self.wall() - float(msg.ts)) * 1000.0
         if len(self._frame_ts) > 64:
@@ -218,6 +262,8 @@ class Engine:
         self.gather.reset()
         self.guard.reset()
         self.budget.reset()
+        self.freshness.reset()
+        self.newest_frame = None
         self.perception.reset()
         self._own_votes.clear()
         self._frame_ts.clear()
@@ -225,6 +271,7 @@ class Engine:
         self._rx_ms.clear()
         self.modes.clear()
         self.last_frame = None
+        self.episode_start = f
 
     # -- other robots' messages --------------------------------------------------------------
     def _other(self, kind: str, robot: str, key_human: int | None, key: str, payload: bytes,
@@ -290,10 +337,25 @@ class Engine:
             if not steps:
                 return
             for st in steps:
-                if st.action == "decide":
+                if self._round_late(st.round, now):
+                    self._drop_round(st.round, now)
+                elif st.action == "decide":
                     self._decide(st.round, now)
                 else:
                     self._conclude(st.round)
+
+    def _round_late(self, rnd: Round, now: float) -> bool:
+        newest = self.newest_frame
+        return ((newest is not None and self.freshness.stale_index(rnd.frame, newest))
+                or now - rnd.t_start > self.freshness.round_limit_s())
+
+    def _drop_round(self, rnd: Round, now: float) -> None:
+        """Too old to decide (or to conclude): no vote, no decision, counted ``late``."""
+        self._own_votes.pop(rnd.frame, None)
+        self.guard.reject(G.LATE, "frame", f"round of frame {rnd.frame} dropped "
+                          f"{(now - rnd.t_start) * 1000:.0f} ms after its frame came "
+                          f"(newest {self.newest_frame})")
+        self.gather.finish(rnd)
 
     def _decide(self, rnd: Round, now: float) -> None:
         votes: dict[int, OwnVote] = {}

@@ -35,8 +35,9 @@ def make(peers=("r2", "r3"), **kw):
     return eng, clock, out
 
 
-def own(eng, frame, humans=(1,)):
-    eng.on_sample(frame_key("default", "r1"), encode(frame_msg("r1", frame, list(humans))))
+def own(eng, frame, humans=(1,), source=None):
+    eng.on_sample(frame_key("default", "r1"), encode(frame_msg("r1", frame, list(humans))),
+                  source=source)
 
 
 def emb(eng, robot, frame, human=1, **kw):
@@ -192,13 +193,13 @@ def test_peer_leaving_ends_the_wait():
 def test_new_episode_and_own_frame_replay():
     eng, clock, _out = make(peers=())
     for f in range(30):
-        own(eng, f)
+        own(eng, f, source="sim")
         clock.t += 0.1
         eng.poll()
     assert eng.frames_decided == 30
-    own(eng, 29)
+    own(eng, 29, source="sim")
     assert eng.guard.by_reason[G.REPLAY] == 1
-    own(eng, 0)
+    own(eng, 0, source="sim")
     assert eng.episodes == 1 and eng.perception.resets == 1 and eng.last_frame == 0
 
 
