@@ -53,21 +53,22 @@ class PeerConfig:
 
     def __post_init__(self) -> None:
         if not valid_id(self.robot):
-            raise ValueError(f"robot id {self.robot!r}: expected {ID_PATTERN}")
+            raise ValueError(f"--robot {self.robot!r}: expected {ID_PATTERN}")
         if not valid_id(self.fleet):
-            raise ValueError(f"fleet {self.fleet!r}: expected {ID_PATTERN}")
+            raise ValueError(f"--fleet {self.fleet!r}: expected {ID_PATTERN}")
         if not (0.0 <= float(self.drop) <= 1.0):
-            raise ValueError(f"drop must be within [0, 1], got {self.drop}")
+            raise ValueError(f"--drop must be within [0, 1], got {self.drop}")
         self.drop = float(self.drop)
         if int(self.seed) < 0:
-            raise ValueError(f"seed must be >= 0, got {self.seed}")
+            raise ValueError(f"--seed must be >= 0, got {self.seed}")
         self.seed = int(self.seed)
         for name in ("deadline_ms", "vote_deadline_ms", "grace_ms"):
             if getattr(self, name) is None and name == "grace_ms":
                 continue
             v = float(getattr(self, name))
             if not (0.0 < v <= 1000.0):
-                raise ValueError(f"{name} must be within (0, 1000] ms, got {v}")
+                flag = "--" + name.replace("_", "-")
+                raise ValueError(f"{flag} must be within (0, 1000] ms, got {v}")
             setattr(self, name, v)
         if int(self.stale_frames) < 1 or int(self.future_frames) < 1:
             raise ValueError("stale_frames and future_frames must be >= 1")
@@ -76,13 +77,13 @@ class PeerConfig:
                              f"got {self.late_frames}")
         self.late_frames = int(self.late_frames)
         if float(self.summary_every_s) < 0:
-            raise ValueError("summary_every_s must be >= 0")
+            raise ValueError(f"--summary-every must be >= 0 s, got {self.summary_every_s}")
         if float(self.log_rate_per_s) <= 0:
             raise ValueError("log_rate_per_s must be > 0")
         if int(self.torch_threads) < 1:
             raise ValueError("torch_threads must be >= 1")
         if self.detector not in DETECTORS:
-            raise ValueError(f"detector must be one of {DETECTORS}, got {self.detector!r}")
+            raise ValueError(f"--detector must be one of {DETECTORS}, got {self.detector!r}")
 
     @property
     def deadline_s(self) -> float:

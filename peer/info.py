@@ -16,7 +16,12 @@ Any Zenoh tool can read it (``z_get -s 'swarm/default/robot/*/info'``). Keys:
   rx, tx                         messages taken in / published, per kind
   latency_ms                     frame publication -> decision, {p50, p99, n}
   detector                       what produces this robot's frames (picks the bank)
-  drop, deadline_ms, vote_deadline_ms, uptime_s, queries
+  drop, deadline_ms, vote_deadline_ms, late_frames, uptime_s, queries
+  started_unix                   when this process started (unix s; the younger of two
+                                 holders of one robot id yields, peer/identity.py)
+  conflict                       null, or {other_zid, other_started_unix, publishing,
+                                 since_unix}: another live process holds this robot id
+  muted                          (only when > 0) messages not published while yielding
 """
 
 from __future__ import annotations
@@ -27,7 +32,8 @@ from typing import Any
 from codec import info_sub
 
 
-def build_info(engine: Any, zid: str | None = None, queries: int = 0) -> dict[str, Any]:
+def build_info(engine: Any, zid: str | None = None, queries: int = 0,
+               counters: dict[str, Any] | None = None) -> dict[str, Any]:
     try:
         models = engine.perception.versions()
     except Exception:
@@ -41,13 +47,14 @@ def build_info(engine: Any, zid: str | None = None, queries: int = 0) -> dict[st
         "modes": {str(h): m for h, m in sorted(engine.modes.items())},
         "models": models,
         "model_versions": models,
-        **engine.counters(),
+        **(engine.counters() if counters is None else counters),
         "votes": {str(h): v for h, v in sorted(engine.last_vote.items())},
         "decisions": {str(h): d for h, d in sorted(engine.last_decision.items())},
         "detector": cfg.detector,
         "drop": cfg.drop,
         "deadline_ms": cfg.deadline_ms,
         "vote_deadline_ms": cfg.vote_deadline_ms,
+        "late_frames": cfg.late_frames,
         "uptime_s": round(engine.clock() - engine.started, 3),
         "queries": queries,
     }

@@ -47,6 +47,8 @@ class EventLog:
         self._pending_since: float | None = None  # monotonic time of the oldest pending line
         self._lock = threading.Lock()
         self.lines = 0
+        # Set when the stream cannot be written (e.g. stdout is /dev/full): the node stops.
+        self.failed: OSError | None = None
 
     def _write(self, item: str | dict[str, Any]) -> None:
         """A text line, or a JSON object (encoded when written: deferred, off the frame's
@@ -60,6 +62,8 @@ class EventLog:
             self._emit([item])
 
     def _emit(self, items: list[str | dict[str, Any]]) -> None:
+        if self.failed is not None:
+            return
         lines = [x if isinstance(x, str) else _dumps(x) for x in items]
         try:
             self.stream.write("".join(x + "\n" for x in lines))
@@ -67,6 +71,9 @@ class EventLog:
             self.lines += len(lines)
         except (BrokenPipeError, ValueError):
             pass  # reader gone (demo ended) or stream closed: keep running quietly
+        except OSError as exc:  # no space, I/O error: the events are lost, say so and stop
+            self.failed = exc
+            silence_stdout(self.stream)
 
     def pending_s(self) -> float:
         """How long the oldest deferred line has waited, seconds (0 if none)."""
@@ -112,12 +119,34 @@ class EventLog:
                 f"rejected={data.get('rejected')} late={data.get('late')} modes[{modes}] "
                 f"e2e_p50_ms={data.get('latency_ms', {}).get('p50')}")
 
+    def clash(self, data: dict[str, Any]) -> None:
+        """Another live process holds this robot id (peer/identity.py)."""
+        if self.json_lines:
+            self._json("clash", data)
+        else:
+            self._write(f"{_stamp()} {self.robot} clash: another process holds this robot id "
+                        f"(zid {data.get('other_zid')}); publishing={data.get('publishing')}")
+
     def started(self, data: dict[str, Any]) -> None:
         if self.json_lines:
             self._json("start", data)
         else:
             self._write(f"{_stamp()} {self.robot} started fleet={data.get('fleet')} "
                         f"drop={data.get('drop')} zid={data.get('zid')}")
+
+
+def silence_stdout(stream: Any = None) -> None:
+    """After a failed write to stdout: point fd 1 at /dev/null, so that the buffered rest
+    does not fail again (with a traceback-like warning) when the interpreter exits."""
+    import os
+
+    if stream is None or stream is sys.stdout or stream is sys.__stdout__:
+        try:
+            fd = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(fd, 1)
+            os.close(fd)
+        except OSError:
+            pass
 
 
 def _dumps(obj: dict[str, Any]) -> str:

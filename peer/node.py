@@ -1,11 +1,21 @@
 """The robot peer process: one Zenoh session, one loop thread, the engine in between.
 
-Zenoh delivers samples, liveliness changes and queries on its own threads; our callbacks only
-put them on a queue (they never block and never call Zenoh). The loop thread takes them off
-one at a time, waiting no longer than the engine's next deadline, feeds the engine, publishes
-what it produced and answers ``info`` queries. Stopping (SIGINT / SIGTERM set ``stop``) ends
-the loop within one wait slice; then the liveliness token is undeclared and the session
-closed, so the other robots see this one leave at once rather than after a lease.
+Zenoh delivers samples, liveliness changes and queries on its own threads. Our callbacks put
+samples on one of two queues and never block: the *control* queue (own frames, liveliness
+changes, clash replies) and the bounded *data* queue (the other robots' seen, embeddings,
+votes). The loop thread takes control items first, so a flood on the data keys cannot delay
+a frame or a membership change; when the data queue is full a sample is shed in the callback
+and counted (``overload``). Own frames that waited together are handed over as one batch, so
+that after a stall the robot resumes at the newest (peer/freshness.py).
+
+``info`` queries are answered right in Zenoh's callback thread from a JSON snapshot that the
+loop refreshes (at most SNAPSHOT_MAX_AGE_S old): an answer costs the loop nothing and does
+not wait behind the data queue. Liveliness is Zenoh's own business (its threads keep our
+token alive), so both stay responsive however busy the loop is.
+
+Stopping (SIGINT / SIGTERM set ``stop``) ends the loop within one wait slice; then the
+liveliness token is undeclared and the session closed, so the other robots see this one
+leave at once rather than after a lease.
 """
 
 from __future__ import annotations
@@ -30,7 +40,9 @@ from codec import (
     seen_sub,
     vote_sub,
 )
+from peer import guard as G
 from peer.engine import Engine
+from peer.identity import ClashWatch, parse_info_reply
 from peer.info import build_info
 
 log = logging.getLogger("peer.node")
@@ -39,30 +51,74 @@ log = logging.getLogger("peer.node")
 WAIT_SLICE_S = 0.05
 # Longest a log line waits for the loop to go idle.
 LOG_DELAY_MAX_S = 0.25
+# Samples of the other robots waiting for the loop at most (about 1 s of a 4000/s flood;
+# a working fleet of 16 robots sends well under 1000 a second).
+MAX_DATA_QUEUE = 4000
+# The info snapshot is rebuilt when the loop is idle and this old, or at the latest when
+# SNAPSHOT_MAX_AGE_S old.
+SNAPSHOT_IDLE_AGE_S = 0.1
+SNAPSHOT_MAX_AGE_S = 0.5
 
 
 class PeerNode:
-    def __init__(self, engine: Engine, zconf: Any) -> None:
+    def __init__(self, engine: Engine, zconf: Any, session: Any = None) -> None:
         self.engine = engine
         self.zconf = zconf
+        self.session = session  # already open (swarm peer opens it to probe its id), or None
         self.cfg = engine.cfg
-        self.q: queue.SimpleQueue = queue.SimpleQueue()
+        self.control: queue.SimpleQueue = queue.SimpleQueue()
+        self.data: queue.SimpleQueue = queue.SimpleQueue()
+        self._items = threading.Semaphore(0)  # one permit per queued item, both queues
         self.zid: str | None = None
         self._pubs: dict[str, Any] = {}
         self.queries = 0
         self.iterations = 0
+        self.overload = 0  # data samples shed in the callback (queue full)
+        self.muted = 0  # messages not published while yielding to an older clone
+        self.started_unix = time.time()
+        self.clash: ClashWatch | None = None
+        self._snapshot = "{}"
+        self._snapshot_t = 0.0
 
-    # -- Zenoh callbacks: enqueue only -------------------------------------------------------
+    # -- Zenoh callbacks: enqueue (or answer from the snapshot), never block -----------------
+    def _put(self, q: queue.SimpleQueue, item: tuple[Any, ...]) -> None:
+        q.put(item)
+        self._items.release()
+
     def _on_live(self, sample: Any) -> None:
         import zenoh
 
-        self.q.put(("live", str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT))
+        self._put(self.control, ("live", str(sample.key_expr),
+                                 sample.kind == zenoh.SampleKind.PUT))
+
+    def _on_frame(self, sample: Any) -> None:
+        source = None
+        info = sample.source_info
+        if info is not None:
+            with contextlib.suppress(Exception):
+                source = str(info.source_id.zid)
+        self._put(self.control, ("frame", sample.payload.to_bytes(), source))
 
     def _on_data(self, sample: Any) -> None:
-        self.q.put(("data", str(sample.key_expr), sample.payload.to_bytes()))
+        if self.data.qsize() >= MAX_DATA_QUEUE:
+            self.overload += 1  # only this thread writes it; the loop reads it
+            return
+        self._put(self.data, ("data", str(sample.key_expr), sample.payload.to_bytes()))
 
     def _on_query(self, query: Any) -> None:
-        self.q.put(("query", query, None))
+        self.queries += 1
+        try:
+            query.reply(info_key(self.cfg.fleet, self.cfg.robot), self._snapshot,
+                        encoding="application/json")
+        except Exception:
+            log.exception("%s: answering an info query failed", self.cfg.robot)
+        finally:
+            _quiet(query.drop)
+
+    def _on_clash_reply(self, reply: Any) -> None:
+        data = parse_info_reply(reply)
+        if data is not None:
+            self._put(self.control, ("clash", data, None))
 
     # -- the loop ----------------------------------------------------------------------------
     def run(self, stop: threading.Event, ready: threading.Event | None = None) -> int:
@@ -75,17 +131,20 @@ class PeerNode:
         sys.setswitchinterval(0.0005)
 
         cfg, eng = self.cfg, self.engine
-        session = zenoh.open(self.zconf)
+        session = self.session if self.session is not None else zenoh.open(self.zconf)
         entities: list[Any] = []
         token = None
         try:
             self.zid = str(session.info.zid())
+            self.clash = ClashWatch(cfg.robot, self.zid, self.started_unix)
+            eng.on_spoof = self.clash.soon
+            self._refresh_snapshot()
             remote = zenoh.Locality.REMOTE
             liv = session.liveliness()
             entities.append(liv.declare_subscriber(alive_sub(cfg.fleet), self._on_live,
                                                    history=True))
             entities.append(session.declare_subscriber(frame_key(cfg.fleet, cfg.robot),
-                                                       self._on_data))
+                                                       self._on_frame))
             for sub_key in (seen_sub(cfg.fleet), embedding_sub(cfg.fleet), vote_sub(cfg.fleet)):
                 entities.append(session.declare_subscriber(sub_key, self._on_data,
                                                            allowed_origin=remote))
@@ -97,6 +156,8 @@ class PeerNode:
             token = liv.declare_token(alive_key(cfg.fleet, cfg.robot))
             eng.events.started({"fleet": cfg.fleet, "zid": self.zid, "drop": cfg.drop,
                                 "seed": cfg.seed, "models": _safe_versions(eng)})
+            if eng.events.failed is not None:
+                return self._output_failed()
             if ready is not None:
                 ready.set()
             # Everything loaded so far lives as long as the process: keep the collector off it.
@@ -104,12 +165,12 @@ class PeerNode:
             gc.freeze()
             eng.events.defer = True
             self._loop(session, stop)
-            return 0
+            return 0 if eng.events.failed is None else self._output_failed()
         finally:
             eng.events.defer = False
             eng.events.flush()
             try:
-                eng.events.summary({**eng.counters(), "loop_iterations": self.iterations},
+                eng.events.summary({**self._counters(), "loop_iterations": self.iterations},
                                    final=True)
             except Exception:  # pragma: no cover - never block shutdown on reporting
                 log.exception("final summary failed")
@@ -126,15 +187,12 @@ class PeerNode:
         eng = self.engine
         every = self.cfg.summary_every_s
         next_summary = time.monotonic() + every if every > 0 else None
-        while not stop.is_set():
+        while not stop.is_set() and eng.events.failed is None:
             self.iterations += 1
             dl = eng.next_deadline()
             now = time.monotonic()
             timeout = WAIT_SLICE_S if dl is None else min(WAIT_SLICE_S, max(0.0, dl - now))
-            try:
-                ev = self.q.get(timeout=timeout) if timeout > 0 else self.q.get_nowait()
-            except queue.Empty:
-                ev = None
+            ev = self._next(timeout)
             if ev is not None:
                 self._handle(session, ev)  # advances whatever that message completes
             if dl is not None and time.monotonic() >= dl:
@@ -147,32 +205,96 @@ class PeerNode:
             idle = ev is None and (dl is None or eng.next_deadline() is None)
             if idle or eng.events.pending_s() > LOG_DELAY_MAX_S:
                 eng.events.flush()
+            age = time.monotonic() - self._snapshot_t
+            if age > SNAPSHOT_MAX_AGE_S or (idle and age > SNAPSHOT_IDLE_AGE_S):
+                self._refresh_snapshot()
+            if self.clash is not None and self.clash.tick():
+                self._ask_clash(session)
             if next_summary is not None and time.monotonic() >= next_summary:
-                eng.events.summary(eng.counters(), final=False)
+                eng.events.summary(self._counters(), final=False)
                 next_summary = time.monotonic() + every
 
-    def _handle(self, session: Any, ev: tuple[str, Any, Any]) -> None:
+    def _output_failed(self) -> int:
+        log.error("%s: stdout: cannot write the event stream: %s; stopping", self.cfg.robot,
+                  self.engine.events.failed)
+        return 2
+
+    def _next(self, timeout: float) -> tuple[Any, ...] | None:
+        """The next item, control queue first; None when nothing came within ``timeout``."""
+        got = self._items.acquire(timeout=timeout) if timeout > 0 else self._items.acquire(
+            blocking=False)
+        if not got:
+            return None
+        try:
+            return self.control.get_nowait()
+        except queue.Empty:
+            return self.data.get_nowait()
+
+    def _handle(self, session: Any, ev: tuple[Any, ...]) -> None:
         kind, a, b = ev
         if kind == "data":
             self.engine.on_sample(a, b)
+        elif kind == "frame":
+            self.engine.on_own_frames(self._frame_batch((a, b)))
         elif kind == "live":
             self.engine.on_liveliness(a, b)
-        elif kind == "query":
-            self._answer(a)
+        elif kind == "clash" and self.clash is not None:
+            was = self.clash.conflict
+            self.clash.on_info(a)
+            if self.clash.conflict is not None and was is None:
+                self.engine.events.clash(self.clash.as_dict() or {})
+                self._refresh_snapshot()
 
-    def _answer(self, query: Any) -> None:
-        self.queries += 1
+    def _frame_batch(self, first: tuple[bytes, str | None]) -> list[tuple[bytes, str | None]]:
+        """``first`` and every other own frame already waiting on the control queue (the
+        other control items are handled on the way)."""
+        batch = [first]
+        others: list[tuple[Any, ...]] = []
+        while self._items.acquire(blocking=False):
+            try:
+                item = self.control.get_nowait()
+            except queue.Empty:
+                self._items.release()  # that permit is a data item's
+                break
+            if item[0] == "frame":
+                batch.append((item[1], item[2]))
+            else:
+                others.append(item)
+        for item in others:
+            self._handle(None, item)
+        return batch
+
+    def _ask_clash(self, session: Any) -> None:
         try:
-            info = build_info(self.engine, self.zid, self.queries)
-            query.reply(info_key(self.cfg.fleet, self.cfg.robot), json.dumps(info),
-                        encoding="application/json")
+            session.get(info_key(self.cfg.fleet, self.cfg.robot), self._on_clash_reply,
+                        timeout=1.0)
         except Exception:
-            log.exception("%s: answering an info query failed", self.cfg.robot)
-        finally:
-            _quiet(query.drop)
+            log.debug("%s: clash check failed", self.cfg.robot, exc_info=True)
+
+    def _counters(self) -> dict[str, Any]:
+        if self.overload:
+            self.engine.guard.by_reason[G.OVERLOAD] = self.overload
+        out = self.engine.counters()
+        if self.muted:
+            out["muted"] = self.muted
+        return out
+
+    def _refresh_snapshot(self) -> None:
+        try:
+            info = build_info(self.engine, self.zid, self.queries, counters=self._counters())
+            info["started_unix"] = round(self.started_unix, 6)
+            info["conflict"] = self.clash.as_dict() if self.clash is not None else None
+            self._snapshot = json.dumps(info)
+        except Exception:
+            log.exception("%s: building the info snapshot failed", self.cfg.robot)
+        self._snapshot_t = time.monotonic()
 
     def _publish(self, session: Any) -> None:
-        for msg in self.engine.drain():
+        msgs = self.engine.drain()
+        if msgs and self.clash is not None and self.clash.muted:
+            self.muted += len(msgs)  # an older process holds our id: it speaks for it
+            return
+        for msg in msgs:
             key = key_of(msg, self.cfg.fleet)
             pub = self._pubs.get(key)
             if pub is None:

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
 from typing import Any
 
 # Zenoh's own default link lease (ms); ours is applied only when the lease is still this.
@@ -22,7 +24,14 @@ ZENOH_DEFAULT_LEASE_MS = 10_000
 DEFAULT_LEASE_MS = 1_000
 DEFAULT_KEEP_ALIVE = 4
 
+# Below this the keep-alives (lease / 4) would flood the links and a busy host would lose
+# its peers: a lease is at least MIN_LEASE_MS.
+MIN_LEASE_MS = 100
+
 LEASE_KEY = "transport/link/tx/lease"
+# The flag that set a config key, for error messages.
+_FLAG_OF = {"mode": "--mode", "connect/endpoints": "--connect", "listen/endpoints": "--listen",
+            "scouting/multicast/enabled": "--no-multicast-scouting"}
 KEEP_ALIVE_KEY = "transport/link/tx/keep_alive"
 
 
@@ -43,8 +52,8 @@ def add_zenoh_args(parser: argparse.ArgumentParser) -> None:
                    help="any Zenoh config change as KEY:VALUE, VALUE in JSON5, e.g. "
                         "--cfg 'transport/link/tx/lease:2000' (repeatable)")
     g.add_argument("--lease-ms", type=int, default=DEFAULT_LEASE_MS,
-                   help="transport lease in ms when the config does not set one "
-                        "(default: %(default)s; Zenoh's own default is 10000)")
+                   help="transport lease in ms when the config does not set one, at least "
+                        f"{MIN_LEASE_MS} (default: %(default)s; Zenoh's own default is 10000)")
 
 
 def parse_cfg_pair(text: str) -> tuple[str, str]:
@@ -75,21 +84,90 @@ def config_overrides(args: argparse.Namespace) -> list[tuple[str, str]]:
     return out
 
 
-def zenoh_config(args: argparse.Namespace) -> Any:
-    """Build a ``zenoh.Config`` from the parsed flags (see the module doc for precedence)."""
+def zenoh_error_text(exc: BaseException) -> str:
+    """Zenoh's error message without its Rust source locations and wrappers, on one line."""
+    text = str(exc)
+    m = re.search(r'msg: "((?:[^"\\]|\\.)*)"', text)
+    if m:
+        text = m.group(1)
+    text = re.sub(r"\s+at /\S+\.rs:\d+\.?", "", text)
+    return " ".join(text.split()).strip(" .[]") or type(exc).__name__
+
+
+def check_lease(args: argparse.Namespace) -> int:
+    lease = getattr(args, "lease_ms", DEFAULT_LEASE_MS)
+    lease = DEFAULT_LEASE_MS if lease is None else int(lease)
+    if lease < MIN_LEASE_MS:
+        raise ValueError(f"--lease-ms must be at least {MIN_LEASE_MS} ms, got {lease}")
+    return lease
+
+
+def load_config_file(path: str) -> Any:
+    """``zenoh.Config.from_file`` with errors that name the file and what is wrong."""
     import zenoh
 
-    conf = zenoh.Config.from_file(args.config) if getattr(args, "config", None) else zenoh.Config()
-    lease = int(getattr(args, "lease_ms", DEFAULT_LEASE_MS) or 0)
-    if lease > 0 and get_json(conf, LEASE_KEY) == ZENOH_DEFAULT_LEASE_MS:
+    if not os.path.exists(path):
+        raise ValueError(f"--config {path}: no such file")
+    if os.path.isdir(path):
+        raise ValueError(f"--config {path}: is a directory, not a JSON5 file")
+    if not os.access(path, os.R_OK):
+        raise ValueError(f"--config {path}: not readable")
+    try:
+        return zenoh.Config.from_file(path)
+    except Exception as exc:  # zenoh.ZError: malformed JSON5, unknown key, bad value
+        raise ValueError(f"--config {path}: not a valid Zenoh configuration: "
+                         f"{zenoh_error_text(exc)}") from exc
+
+
+def zenoh_config(args: argparse.Namespace) -> Any:
+    """Build a ``zenoh.Config`` from the parsed flags (see the module doc for precedence).
+    Raises ValueError naming the flag or file on anything wrong."""
+    import zenoh
+
+    lease = check_lease(args)
+    path = getattr(args, "config", None)
+    conf = load_config_file(path) if path else zenoh.Config()
+    if get_json(conf, LEASE_KEY) == ZENOH_DEFAULT_LEASE_MS:
         conf.insert_json5(LEASE_KEY, json.dumps(lease))
         conf.insert_json5(KEEP_ALIVE_KEY, json.dumps(DEFAULT_KEEP_ALIVE))
     for key, value in config_overrides(args):
         try:
             conf.insert_json5(key, value)
         except Exception as exc:  # zenoh.ZError: unknown key or bad JSON5
-            raise ValueError(f"Zenoh config {key}={value}: {exc}") from exc
+            flag = _FLAG_OF.get(key)
+            shown = value
+            if flag in ("--listen", "--connect"):
+                shown = " ".join(json.loads(value))
+            what = f"{flag} {shown}" if flag else f"--cfg {key}:{value}"
+            raise ValueError(f"{what}: {zenoh_error_text(exc)}") from exc
     return conf
+
+
+def open_session(conf: Any) -> Any:
+    """``zenoh.open`` with errors that name the flag (a busy or bad --listen endpoint, ...)."""
+    import zenoh
+
+    try:
+        return zenoh.open(conf)
+    except Exception as exc:  # zenoh.ZError
+        text = zenoh_error_text(exc)
+        low = text.lower()
+        listen, connect = _endpoints(conf, "listen"), _endpoints(conf, "connect")
+        if "listener" in low or "bind" in low or "address already in use" in low:
+            raise ValueError(f"--listen {listen}: {text}".replace("  ", " ")) from exc
+        given = ", ".join(x for x in (listen and f"--listen {listen}",
+                                      connect and f"--connect {connect}") if x)
+        raise ValueError(f"cannot open the Zenoh session: {text}"
+                         f"{f' (check {given})' if given else ''}") from exc
+
+
+def _endpoints(conf: Any, what: str) -> str:
+    """The endpoints the flags gave (a list), "" for Zenoh's per-mode defaults (a map)."""
+    try:
+        got = get_json(conf, f"{what}/endpoints")
+    except Exception:
+        return ""
+    return " ".join(got) if isinstance(got, list) and all(isinstance(x, str) for x in got) else ""
 
 
 def get_json(conf: Any, key: str) -> Any:

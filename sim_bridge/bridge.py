@@ -22,6 +22,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -156,6 +157,18 @@ def wait_for_robots(session, fleet: str, n: int, timeout_s: float,
             time.sleep(0.2)
 
 
+def put_with_source(pub: Any, payload: bytes, seq: int) -> None:
+    """Publish with the publisher's id as source info: the robots follow one frame source
+    by it, and ignore a frame index jump from anyone else (peer/follow.py)."""
+    pid = getattr(pub, "id", None)
+    if pid is None:  # not a Zenoh publisher (tests)
+        pub.put(payload)
+        return
+    import zenoh
+
+    pub.put(payload, source_info=zenoh.SourceInfo(pid, seq))
+
+
 def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
                on_frame: Callable[[int], None] | None = None) -> int:
     """Publish ``cfg.seconds`` of the world at ``cfg.rate_hz``; returns the frames published."""
@@ -194,7 +207,7 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
         # frame's ts is taken just before its own encoding and publication.
         msgs = [frame_msg(obs, ts=0.0) for obs in wf.observations]
         for m in msgs:
-            pubs[m.robot].put(encode(m, ts=time.time()))
+            put_with_source(pubs[m.robot], encode(m, ts=time.time()), k)
         truth_pub.put(encode(truth_msg(wf.frame, wf.humans, future)))
         published += 1
         if saver is not None:

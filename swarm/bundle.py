@@ -9,6 +9,8 @@ uses ``torch.load(weights_only=True)`` and never runs pickled code.
 from __future__ import annotations
 
 import logging
+import pickle
+import warnings
 from dataclasses import asdict
 from importlib import resources
 from pathlib import Path
@@ -74,7 +76,7 @@ class ModelBank(nn.Module):
     @classmethod
     def from_state(cls, d: dict[str, Any]) -> ModelBank:
         if d.get("format") != BANK_FORMAT:
-            raise ValueError(f"model bank format {d.get('format')}, expected {BANK_FORMAT}")
+            raise BankError(f"model bank format {d.get('format')!r}, expected {BANK_FORMAT}")
         bank = cls(BankConfig.from_dict(d["config"]), CVMConfig(**d["cvm"]), d.get("meta"))
         bank.load_state_dict(d["state"])
         bank.eval()
@@ -93,10 +95,34 @@ class ModelBank(nn.Module):
         ``weights_only=True`` refuses anything but tensors and plain containers.
         """
         path = default_weights_path() if path is None else Path(path)
-        d = torch.load(path, map_location="cpu", weights_only=True)
+        if not path.is_file():
+            raise BankError(f"{path}: {'is a directory' if path.is_dir() else 'no such file'}")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # torch's pickle-protocol chatter
+                d = torch.load(path, map_location="cpu", weights_only=True)
+        except OSError as exc:
+            raise BankError(f"{path}: cannot read it: {exc.strerror or exc}") from exc
+        except pickle.UnpicklingError as exc:
+            raise BankError(f"{path}: not a model bank file (not a torch file, or a pickle "
+                            "holding more than tensors: refused, never run)") from exc
+        except Exception as exc:  # not a torch file at all
+            first = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else ""
+            raise BankError(f"{path}: not a model bank file ({type(exc).__name__}"
+                            f"{': ' + first if first else ''})") from exc
         if not isinstance(d, dict):
-            raise ValueError(f"{path}: not a model bank")
-        return cls.from_state(d)
+            raise BankError(f"{path}: not a model bank (holds a {type(d).__name__})")
+        try:
+            return cls.from_state(d)
+        except BankError:
+            raise
+        except Exception as exc:  # missing keys, wrong shapes: a dict that is no bank
+            raise BankError(f"{path}: not a usable model bank ({type(exc).__name__}: "
+                            f"{str(exc).splitlines()[0][:200] if str(exc) else ''})") from exc
+
+
+class BankError(ValueError):
+    """A weights file that cannot be used as a model bank (the message names the file)."""
 
 
 def default_weights_path() -> Path:

@@ -3,13 +3,21 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import signal
+import time
+from typing import Any
 
 from peer.zenoh_args import add_zenoh_args
+from swarm_cli.errors import usage_error
 from swarm_cli.signals import stop_on_signals
 
 log = logging.getLogger("swarm.peer")
+
+# How long a starting peer looks for another live holder of its robot id (the model bank
+# loads meanwhile): long enough for Zenoh's gossip to reach the other peers of a LAN.
+PROBE_S = 1.5
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -34,6 +42,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "= --deadline-ms: wait for every live peer)")
     p.add_argument("--summary-every", type=float, default=10.0, metavar="S",
                    help="summary event every S seconds (0: only at exit)")
+    p.add_argument("--late-frames", type=int, default=2, metavar="N",
+                   help="drop own frames (and rounds) more than N frames behind the newest "
+                        "one received, undecided, counted late (default: %(default)s)")
     p.add_argument("--detector", choices=("geometric", "pixels"), default="geometric",
                    help="the detector feeding this robot's frames: selects the bank "
                         "swarm/weights/<detector>.pt when one exists (else default.pt, with "
@@ -44,36 +55,67 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from peer.config import PeerConfig
-    from peer.zenoh_args import zenoh_config
+    from peer.zenoh_args import open_session, zenoh_config
 
     try:
         cfg = PeerConfig(robot=args.robot, fleet=args.fleet, drop=args.drop, seed=args.seed,
                          weights=args.weights, log_json=args.log_json,
                          deadline_ms=args.deadline_ms, vote_deadline_ms=args.vote_deadline_ms,
-                         grace_ms=args.grace_ms,
+                         grace_ms=args.grace_ms, late_frames=args.late_frames,
                          summary_every_s=args.summary_every, detector=args.detector)
         zconf = zenoh_config(args)
     except ValueError as exc:
-        log.error("%s", exc)
-        return 2
+        return usage_error("peer", str(exc))
 
     stop = stop_on_signals(lambda signum: log.info("%s: signal %d, stopping", cfg.robot, signum))
 
     from peer.engine import Engine
+    from peer.identity import StartProbe
     from peer.logs import EventLog
     from peer.node import PeerNode
-    from peer.perception import RuntimePerception
 
+    # The session first: a bad endpoint fails fast, and the search for another holder of
+    # this robot id runs while the model bank loads.
     try:
-        perception = RuntimePerception(cfg.robot, cfg.weights, cfg.torch_threads,
-                                       detector=cfg.detector)
-    except (OSError, ValueError, RuntimeError) as exc:
-        log.error("%s: cannot load the model bank: %s", cfg.robot, exc)
-        return 2
-    engine = Engine(cfg, perception, EventLog(cfg.robot, json_lines=cfg.log_json))
+        session = open_session(zconf)
+    except ValueError as exc:
+        return usage_error("peer", str(exc))
+    handed_over = False
     try:
-        return PeerNode(engine, zconf).run(stop)
+        probe = StartProbe(session, cfg.fleet, cfg.robot)
+        probe_until = time.monotonic() + PROBE_S
+        perception = _load_perception(cfg)
+        if isinstance(perception, str):
+            return usage_error("peer", perception)
+        clash = probe.wait(probe_until)
+        if clash is not None:
+            return usage_error("peer", f"robot id {cfg.robot} is already in use in fleet "
+                               f"{cfg.fleet}: {clash}; refusing to start (stop the other "
+                               "process, or pick another --robot)")
+        if stop.is_set():
+            return 0
+        engine = Engine(cfg, perception, EventLog(cfg.robot, json_lines=cfg.log_json))
+        handed_over = True  # the node closes the session
+        return PeerNode(engine, zconf, session=session).run(stop)
     finally:
+        if not handed_over:
+            with contextlib.suppress(Exception):
+                session.close()
         # Stopping: a second Ctrl-C during shutdown must not turn exit 0 into a traceback.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+def _load_perception(cfg: Any) -> Any:
+    """The model bank behind the robot's perception, or the line that says why not."""
+    from peer.perception import RuntimePerception
+
+    try:
+        return RuntimePerception(cfg.robot, cfg.weights, cfg.torch_threads,
+                                 detector=cfg.detector)
+    except (OSError, ValueError, RuntimeError) as exc:
+        where = f"--weights {cfg.weights}" if cfg.weights else "the packaged model bank"
+        text = str(exc)
+        if cfg.weights and text.startswith(f"{cfg.weights}: "):
+            text = text[len(cfg.weights) + 2:]
+        return f"{where}: {text}"

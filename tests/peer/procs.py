@@ -185,6 +185,7 @@ class FramePublisher:
 
     def _run(self) -> None:
         from codec import encode
+        from sim_bridge.bridge import put_with_source
 
         pubs = {r: self.session.declare_publisher(k, express=True) for r, k in self.keys.items()}
         t0 = time.monotonic()
@@ -197,8 +198,9 @@ class FramePublisher:
                     self.on_frame(i)
                 now = time.time()
                 for r, msg in fr.items():
-                    pubs[r].put(msg if isinstance(msg, bytes) else
-                                encode(dataclasses.replace(msg, ts=now)))
+                    # With source info, as the sim: the peers follow this frame source.
+                    put_with_source(pubs[r], msg if isinstance(msg, bytes) else
+                                    encode(dataclasses.replace(msg, ts=now)), i)
                 self.sent += 1
         finally:
             for p in pubs.values():
