@@ -95,12 +95,14 @@ class BridgeConfig:
     save_max: int = 1000
 
     def __post_init__(self) -> None:
-        if self.rate_hz <= 0 or self.seconds <= 0:
-            raise ValueError("rate_hz and seconds must be positive")
+        if not self.rate_hz > 0:  # (also NaN)
+            raise ValueError(f"--rate must be > 0 frames per second, got {self.rate_hz}")
+        if not self.seconds > 0:
+            raise ValueError(f"--seconds must be > 0, got {self.seconds}")
         if self.lookahead < 0:
             raise ValueError("lookahead must be >= 0")
         if self.save_every < 1 or self.save_max < 0:
-            raise ValueError("save_every must be >= 1 and save_max >= 0")
+            raise ValueError("--save-every must be >= 1 and --save-max >= 0")
         self.degrade_robots = tuple(self.degrade_robots)
         self.episode_spec()  # validates detector and damage
 

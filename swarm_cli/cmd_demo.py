@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from swarm_cli.camera_args import CameraOptions, add_camera_args, camera_options
+from swarm_cli.errors import check_output_dir, check_output_file, usage_error
 
 log = logging.getLogger("swarm.demo")
 
@@ -64,6 +65,20 @@ def run(args: argparse.Namespace) -> int:
     if not 0.0 <= args.drop <= 1.0:
         print("swarm demo: --drop must be within [0, 1]", file=sys.stderr)
         return 2
+    if not args.seconds > 0:
+        return usage_error("demo", f"--seconds must be > 0, got {args.seconds}")
+    if not 1 <= args.port <= 65535:
+        return usage_error("demo", f"--port must be within 1..65535, got {args.port}")
+    if args.weights is not None and not Path(args.weights).is_file():
+        return usage_error("demo", f"--weights {args.weights}: no such file")
+    # The outputs are checked (and their directories made) now: not after the whole run.
+    try:
+        if args.log_dir is not None:
+            check_output_dir("--log-dir", args.log_dir)
+        if args.json is not None:
+            check_output_file("--json", args.json)
+    except ValueError as exc:
+        return usage_error("demo", str(exc))
     if not port_free(args.port):
         print(f"swarm demo: tcp/127.0.0.1:{args.port} is in use; pick another --port",
               file=sys.stderr)

@@ -7,6 +7,7 @@ import logging
 
 from peer.zenoh_args import add_zenoh_args
 from swarm_cli.camera_args import add_camera_args, camera_options
+from swarm_cli.errors import usage_error
 from swarm_cli.signals import stop_on_signals
 
 log = logging.getLogger("swarm.sim")
@@ -41,9 +42,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import zenoh
-
-    from peer.zenoh_args import zenoh_config
+    from peer.zenoh_args import open_session, zenoh_config
     from sim_bridge.bridge import BridgeConfig, run_bridge
 
     try:
@@ -55,16 +54,16 @@ def run(args: argparse.Namespace) -> int:
                            blur_kernel_px=cam.blur_kernel_px, noise_std_8bit=cam.noise_std_8bit,
                            degrade_robots=cam.degrade_robots, save_images_dir=args.save_images,
                            save_every=args.save_every, save_max=args.save_max)
+        cfg.world()  # a bad --layout or scenario fails here, before any session opens
         zconf = zenoh_config(args)
-    except ValueError as exc:
-        log.error("%s", exc)
-        return 2
+        session = open_session(zconf)
+    except (ValueError, OSError) as exc:
+        return usage_error("sim", str(exc))
     stop = stop_on_signals()
-    with zenoh.open(zconf) as session:
+    with session:
         try:
             n = run_bridge(session, cfg, stop)
         except ValueError as exc:
-            log.error("%s", exc)
-            return 2
+            return usage_error("sim", str(exc))
     log.info("sim: published %d frames", n)
     return 0

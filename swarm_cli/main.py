@@ -11,6 +11,9 @@ import importlib
 import logging
 import sys
 
+from peer.logs import silence_stdout
+from swarm_cli.errors import usage_error
+
 # Subcommand name -> module in swarm_cli. Imported lazily so that `swarm dataset` does not pay
 # for Zenoh and `swarm peer` does not pay for the simulator.
 SUBCOMMANDS: dict[str, str] = {
@@ -54,7 +57,28 @@ def main(argv: list[str] | None = None) -> int:
     if not hasattr(args, "func"):
         print(f"swarm {args.command}: not available in this build", file=sys.stderr)
         return 2
-    return int(args.func(args) or 0)
+    try:
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()
+        return code
+    except BrokenPipeError:
+        silence_stdout()  # the reader went away (| head): nothing more to say
+        return 0
+    except OSError as exc:
+        if not _stdout_broken():
+            raise
+        silence_stdout()
+        return usage_error(args.command, f"stdout: cannot write: {exc.strerror or exc}")
+
+
+def _stdout_broken() -> bool:
+    """Whether stdout itself fails (an OSError from elsewhere is not ours to word)."""
+    try:
+        sys.stdout.write("\n")
+        sys.stdout.flush()
+    except OSError:
+        return True
+    return False
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from codec import (
+    SCHEMA_VERSION,
     decode_frame,
     embedding_key,
     encode,
@@ -213,7 +214,7 @@ def test_bad_payloads_are_counted_and_deciding_goes_on(swarm):
         m["emb"] = np.zeros(64, np.float32).tobytes()
         bad.append((k7, msgpack.packb(m)))
         m = _raw(emb_msg("r7", k, 1))
-        m["v"] = 2
+        m["v"] = SCHEMA_VERSION - 1  # an older schema
         bad.append((k7, msgpack.packb(m)))
         bad.append((k7, encode(emb_msg("r2", k, 1))))  # r2's name on r7's key
         bad.append((embedding_key("default", "r9", 1), encode(emb_msg("r9", k, 1))))  # no token

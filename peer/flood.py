@@ -1,0 +1,116 @@
+"""An adversary for testing: a flood of well-formed embeddings under other robots' keys.
+
+    python -m peer.flood -e tcp/127.0.0.1:7447 --rate 2000 --seconds 8 --robots r2 r3
+
+Follows the swarm's frame clock on ``sim/truth`` and publishes, at ``--rate`` a second, valid
+embedding messages claiming the given robots, with random human ids and frames inside the
+window the peers accept (``--behind`` .. ``--ahead`` of the current frame). What a robot does
+with them shows in its ``info`` (``rejected_by_reason``: ``flood``, ``unannounced``; the
+robots named see ``spoof``). Prints one JSON line at the end: messages sent, seconds, rate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import random
+import sys
+import threading
+import time
+
+import msgpack
+import numpy as np
+
+from codec import SCHEMA_VERSION, decode_truth, embedding_key, truth_key
+
+log = logging.getLogger(__name__)
+
+
+def flood_payload(robot: str, human: int, frame: int, emb: bytes) -> bytes:
+    """One valid embedding message (built with msgpack directly: cheaper than the codec)."""
+    return msgpack.packb({"v": SCHEMA_VERSION, "robot": robot, "frame": frame, "ts": time.time(),
+                          "human": human, "emb": emb, "vis": 0.5}, use_bin_type=True)
+
+
+def run_flood(session, robots: list[str], rate: float, seconds: float, fleet: str = "default",
+              behind: int = 5, ahead: int = 20, wait_s: float = 30.0, seed: int = 0,
+              start_frame: int = 0,
+              stop: threading.Event | None = None) -> dict[str, float]:
+    """Flood for ``seconds`` once the frame clock reaches ``start_frame`` (waits up to
+    ``wait_s`` for it)."""
+    stop = stop or threading.Event()
+    current: list[int] = []
+    have = threading.Event()
+
+    def on_truth(sample) -> None:
+        try:
+            current.append(int(decode_truth(sample.payload.to_bytes()).frame))
+        except ValueError:
+            return
+        del current[:-1]
+        if current[-1] >= start_frame:
+            have.set()
+
+    sub = session.declare_subscriber(truth_key(fleet), on_truth)
+    rng = random.Random(seed)
+    emb = np.random.default_rng(seed).standard_normal(128).astype("<f4").tobytes()
+    sent = 0
+    t0 = t_end = time.monotonic()
+    try:
+        if not have.wait(wait_s):
+            raise RuntimeError(f"no frame >= {start_frame} on {truth_key(fleet)} within "
+                               f"{wait_s} s")
+        t0 = time.monotonic()
+        while not stop.is_set():
+            now = time.monotonic()
+            if now - t0 >= seconds:
+                break
+            due = int((now - t0) * rate)
+            while sent < due:
+                robot = robots[sent % len(robots)]
+                human = rng.randint(100, 2**31 - 1)
+                frame = max(0, current[-1] + rng.randint(-behind, ahead))
+                session.put(embedding_key(fleet, robot, human),
+                            flood_payload(robot, human, frame, emb))
+                sent += 1
+            time.sleep(0.001)
+        t_end = time.monotonic()
+    finally:
+        sub.undeclare()
+    span = max(1e-9, t_end - t0)
+    return {"sent": sent, "seconds": round(span, 3), "rate": round(sent / span, 1)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    from peer.zenoh_args import add_zenoh_args, open_session, zenoh_config
+
+    p = argparse.ArgumentParser(prog="python -m peer.flood", description=__doc__.splitlines()[0])
+    p.add_argument("--robots", nargs="+", default=["r2", "r3"])
+    p.add_argument("--rate", type=float, default=2000.0, help="messages a second")
+    p.add_argument("--seconds", type=float, default=8.0)
+    p.add_argument("--fleet", default="default")
+    p.add_argument("--wait-s", type=float, default=60.0, help="wait this long for frames")
+    p.add_argument("--start-frame", type=int, default=0, help="start at this frame index")
+    add_zenoh_args(p)
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
+    try:
+        session = open_session(zenoh_config(args))
+    except ValueError as exc:
+        print(f"flood: {exc}", file=sys.stderr)
+        return 2
+    try:
+        out = run_flood(session, args.robots, args.rate, args.seconds, args.fleet,
+                        wait_s=args.wait_s, start_frame=args.start_frame)
+    except RuntimeError as exc:
+        print(f"flood: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        session.close()
+    print(json.dumps(out), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

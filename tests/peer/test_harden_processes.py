@@ -1,0 +1,125 @@
+"""Real processes: a second holder of a robot id is refused, a frozen peer resumes fresh."""
+
+from __future__ import annotations
+
+import bisect
+import signal
+import subprocess
+import threading
+import time
+
+import pytest
+
+from codec import decision_key, decode_decision, decode_vote, vote_key
+
+from .fakes import frame_msg as synth_frame
+from .procs import (
+    ROOT,
+    FramePublisher,
+    Proc,
+    child_env,
+    endpoint,
+    free_port,
+    open_session,
+    peer_argv,
+)
+
+pytestmark = pytest.mark.timeout(180)
+
+
+def test_a_second_peer_with_a_running_robot_id_exits_2(bank_path, log_dir):
+    hub = endpoint(free_port())
+    first = Proc("r2-first", peer_argv("r2", listen=hub, weights=bank_path), log_dir)
+    try:
+        first.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
+        second = subprocess.run(
+            peer_argv("r2", listen=endpoint(0), connect=hub, weights=bank_path),
+            capture_output=True, text=True, timeout=90, env=child_env(), cwd=str(ROOT))
+        assert second.returncode == 2, second.stderr
+        assert "robot id r2 is already in use in fleet default" in second.stderr
+        assert "Traceback" not in second.stderr
+        assert first.p.poll() is None  # the first one goes on
+        # Another fleet is another namespace: the same id is free there.
+        other = Proc("r2-other-fleet", peer_argv("r2", listen=endpoint(0), connect=hub,
+                                                 weights=bank_path, extra=["--fleet", "f2"]),
+                     log_dir)
+        try:
+            other.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
+        finally:
+            assert other.close() == 0
+    finally:
+        assert first.close() == 0
+
+
+def test_a_peer_frozen_for_10_s_publishes_nothing_stale_after_it_resumes(bank_path, log_dir):
+    late_frames = 2
+    hub = endpoint(free_port())
+    peer = Proc("r1-frozen", peer_argv("r1", listen=hub, weights=bank_path,
+                                       extra=["--late-frames", str(late_frames)]), log_dir)
+    session = None
+    pub = None
+    published: list[tuple[float, int]] = []  # (unix time, frame index) as they left
+    heard: list[tuple[float, str, int]] = []  # (unix time, kind, frame) of r1's votes/decisions
+    lock = threading.Lock()
+
+    def on_out(sample) -> None:
+        kind = str(sample.key_expr).split("/")[-2]
+        dec = decode_vote if kind == "vote" else decode_decision
+        with lock:
+            heard.append((time.time(), kind, int(dec(sample.payload.to_bytes()).frame)))
+
+    try:
+        peer.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
+        session = open_session(hub)
+        subs = [session.declare_subscriber(k, on_out)
+                for k in (vote_key("default", "r1", 1), decision_key("default", "r1", 1))]
+        frames = [{"r1": synth_frame("r1", i, [1])} for i in range(400)]
+        pub = FramePublisher(session, frames, on_frame=lambda i: published.append(
+            (time.time(), i))).start()
+        peer.wait_for(lambda evs: sum(e.get("event") == "decision" for e in evs) >= 20, 60)
+        peer.signal(signal.SIGSTOP)
+        k_stop = pub.sent
+        # 10 s of frames pass while it is frozen (the publisher's own clock, not a sleep).
+        while pub.sent < k_stop + 100 and not pub.done.is_set():
+            pub.done.wait(0.1)
+        t_cont = time.time()
+        peer.signal(signal.SIGCONT)
+        k_cont = pub.sent
+        peer.wait_for(lambda evs: any(e.get("event") == "decision"
+                                      and e["frame"] >= k_cont + 20 for e in evs), 60)
+        pub.stop.set()
+        pub.join(5)
+        for s in subs:
+            s.undeclare()
+    finally:
+        if pub is not None:
+            pub.stop.set()
+        peer.signal(signal.SIGCONT)
+        code = peer.close()
+        if session is not None:
+            session.close()
+    assert code == 0
+
+    times = [t for t, _ in published]
+
+    def newest_published(t: float) -> int:
+        i = bisect.bisect_right(times, t)
+        return published[i - 1][1] if i else -1
+
+    # Its JSON log: every decision made after the resume is about a fresh frame. A frame
+    # arriving now may be decided up to a round's life (the bound plus one period) later.
+    after = [e for e in peer.kind("decision") if e["t"] >= t_cont]
+    assert after, "no decision after the resume"
+    slack = late_frames + 2
+    stale = [(e["frame"], newest_published(e["t"])) for e in after
+             if e["frame"] < newest_published(e["t"]) - slack]
+    assert not stale, stale
+    assert min(e["frame"] for e in after) >= k_cont - slack
+    # What went out on the wire after the resume, votes included.
+    with lock:
+        out = [(t, kind, f) for t, kind, f in heard if t >= t_cont]
+    assert {kind for _, kind, _ in out} == {"vote", "decision"}
+    assert all(f >= newest_published(t) - slack - 1 for t, _, f in out), out[:10]
+    # The frozen round (and any backlog) was dropped and counted, not decided.
+    final = peer.kind("summary")[-1]
+    assert final["rejected_by_reason"].get("late", 0) >= 1, final["rejected_by_reason"]
