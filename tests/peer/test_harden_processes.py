@@ -54,8 +54,13 @@ def test_a_second_peer_with_a_running_robot_id_exits_2(bank_path, log_dir):
 def test_a_peer_frozen_for_10_s_publishes_nothing_stale_after_it_resumes(bank_path, log_dir):
     late_frames = 2
     hub = endpoint(free_port())
+    # A live r2 (the test's token) that never delivers, and long deadlines: r1 always has a
+    # round waiting when it is frozen. A lease longer than the freeze keeps the link up.
     peer = Proc("r1-frozen", peer_argv("r1", listen=hub, weights=bank_path,
-                                       extra=["--late-frames", str(late_frames)]), log_dir)
+                                       extra=["--late-frames", str(late_frames),
+                                              "--deadline-ms", "1000",
+                                              "--vote-deadline-ms", "1000",
+                                              "--lease-ms", "60000"]), log_dir)
     session = None
     pub = None
     published: list[tuple[float, int]] = []  # (unix time, frame index) as they left
@@ -71,6 +76,9 @@ def test_a_peer_frozen_for_10_s_publishes_nothing_stale_after_it_resumes(bank_pa
     try:
         peer.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
         session = open_session(hub)
+        token = session.liveliness().declare_token("swarm/default/alive/r2")
+        peer.wait_for(lambda evs: any(e.get("event") == "peers" and "r2" in e["alive"]
+                                      for e in evs), 30)
         subs = [session.declare_subscriber(k, on_out)
                 for k in (vote_key("default", "r1", 1), decision_key("default", "r1", 1))]
         frames = [{"r1": synth_frame("r1", i, [1])} for i in range(400)]
@@ -91,6 +99,7 @@ def test_a_peer_frozen_for_10_s_publishes_nothing_stale_after_it_resumes(bank_pa
         pub.join(5)
         for s in subs:
             s.undeclare()
+        token.undeclare()
     finally:
         if pub is not None:
             pub.stop.set()
