@@ -120,8 +120,9 @@ class SenderBudget:
         self._announced.pop(robot, None)
         self._recent.pop(robot, None)
         self._last_n.pop(robot, None)
-        for k in [k for k in self._buckets if k[0] == robot]:
-            del self._buckets[k]
+        # (list(): the callback thread may add buckets meanwhile, peer/prefilter.py)
+        for k in [k for k in list(self._buckets) if k[0] == robot]:
+            self._buckets.pop(k, None)
         for k in [k for k in self._admitted if k[0] == robot]:
             del self._admitted[k]
 

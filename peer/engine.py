@@ -51,6 +51,7 @@ from peer.gather import EMB, SEEN, VOTE, FrameGather, Round
 from peer.logs import EventLog
 from peer.membership import Membership
 from peer.perception import OwnVote, Perception
+from peer.prefilter import KeyFilter
 from swarm.consensus import SimpleVote, consensus
 
 log = logging.getLogger("peer.engine")
@@ -80,13 +81,15 @@ class Engine:
         self.gather = FrameGather(deadline_s=cfg.deadline_s, vote_deadline_s=cfg.vote_deadline_s,
                                   grace_s=cfg.grace_s)
         self.budget = SenderBudget(clock)
+        # The node calls it from Zenoh's thread and sets its on_spoof (a clone of our id?).
+        self.keyfilter = KeyFilter(cfg.robot, cfg.fleet, is_alive=self.membership.is_alive,
+                                   budget=self.budget, log_rate_per_s=cfg.log_rate_per_s,
+                                   clock=clock)
         self.follower = FrameFollower(stale_frames=cfg.stale_frames,
                                       future_frames=cfg.future_frames)
         self.freshness = Freshness(cfg.late_frames, cfg.deadline_s + cfg.vote_deadline_s)
         self.newest_frame: int | None = None  # newest own frame index taken in (this episode)
         self.episode_start: int | None = None
-        # Set by the node: someone else publishes on our keys (a clone of this robot id?).
-        self.on_spoof: Callable[[], None] | None = None
         self.outbox: list[Message] = []
         # Set by the node: publish the outbox now (the `seen` message must not wait for the GCN).
         self.publish_now: Callable[[], None] | None = None
@@ -126,9 +129,11 @@ class Engine:
             self.events.peers(self.membership.peers(), left=parsed.robot)
             self._run_steps(self.clock())
 
-    def on_sample(self, key: str, payload: bytes, source: str | None = None) -> None:
+    def on_sample(self, key: str, payload: bytes, source: str | None = None,
+                  checked: bool = False) -> None:
         """One sample; ``source``: the publisher's Zenoh id from the sample's source info (own
-        frames only, peer/follow.py)."""
+        frames only, peer/follow.py); ``checked``: the key-only checks already ran (in the
+        node's Zenoh callback, peer/prefilter.py)."""
         now = self.clock()
         try:
             parsed = parse_key(key)
@@ -143,7 +148,8 @@ class Engine:
                 if parsed.robot == self.me:
                     self._own_frames([(payload, source)], now)
             elif parsed.kind in (EMB, VOTE, SEEN):
-                self._other(parsed.kind, parsed.robot, parsed.human, key, payload, now)
+                self._other(parsed.kind, parsed.robot, parsed.human, key, payload, now,
+                            checked)
         except Exception:  # a bug must not kill the robot: count, log, go on
             self.errors += 1
             log.exception("%s: error handling %s", self.me, key)
@@ -275,22 +281,11 @@ class Engine:
 
     # -- other robots' messages --------------------------------------------------------------
     def _other(self, kind: str, robot: str, key_human: int | None, key: str, payload: bytes,
-               now: float) -> None:
-        if robot == self.me:
-            # Our subscriber takes remote samples only: this is someone else on our keys.
-            self.guard.reject(G.SPOOF, kind, f"remote sample on our own key {key}")
-            if self.on_spoof is not None:
-                self.on_spoof()
+               now: float, checked: bool = False) -> None:
+        # The cheap checks first, from the key alone: a flood must not cost decoding.
+        if not checked and self.keyfilter.check(kind, robot, key_human, key) is not None:
             return
         if self.drops.drop(kind):
-            return
-        # The cheap checks first, from the key alone: a flood must not cost decoding.
-        if not self.membership.is_alive(robot):
-            self.guard.reject(G.UNKNOWN_ROBOT, kind, f"robot {robot!r} holds no liveliness token")
-            return
-        shed = self.budget.pre(kind, robot, key_human)
-        if shed is not None:
-            self.guard.reject(shed, kind, f"{robot} on {key}: beyond what it announced")
             return
         try:
             msg = decode_sample(key, payload)
@@ -456,15 +451,22 @@ class Engine:
         return out
 
     # -- reporting ---------------------------------------------------------------------------
+    def rejected_by_reason(self) -> dict[str, int]:
+        """The guard's rejections and the key filter's (shed in Zenoh's thread), per reason."""
+        out = Counter(self.guard.by_reason)
+        out.update(self.keyfilter.snapshot())
+        return dict(sorted((k, v) for k, v in out.items() if v))
+
     def counters(self) -> dict[str, Any]:
         lat = list(self.latencies)
+        rejected = self.rejected_by_reason()
         return {
             "frames": self.frames_decided,
             "frames_received": self.frames_received,
             "last_frame": self.last_frame,
             "episodes": self.episodes,
-            "rejected": self.guard.total,
-            "rejected_by_reason": self.guard.as_dict(),
+            "rejected": sum(rejected.values()),
+            "rejected_by_reason": rejected,
             "dropped": self.drops.total,
             "dropped_by_kind": self.drops.as_dict(),
             "late": self.gather.late,

@@ -100,10 +100,13 @@ class PeerNode:
         self._put(self.control, ("frame", sample.payload.to_bytes(), source))
 
     def _on_data(self, sample: Any) -> None:
+        key = str(sample.key_expr)
+        if not self.engine.keyfilter.admit(key):
+            return  # shed and counted before it is even copied
         if self.data.qsize() >= MAX_DATA_QUEUE:
-            self.overload += 1  # only this thread writes it; the loop reads it
+            self.overload += 1  # only Zenoh's threads write it; the loop reads it
             return
-        self._put(self.data, ("data", str(sample.key_expr), sample.payload.to_bytes()))
+        self._put(self.data, ("data", key, sample.payload.to_bytes()))
 
     def _on_query(self, query: Any) -> None:
         self.queries += 1
@@ -137,7 +140,7 @@ class PeerNode:
         try:
             self.zid = str(session.info.zid())
             self.clash = ClashWatch(cfg.robot, self.zid, self.started_unix)
-            eng.on_spoof = self.clash.soon
+            eng.keyfilter.on_spoof = self.clash.soon
             self._refresh_snapshot()
             remote = zenoh.Locality.REMOTE
             liv = session.liveliness()
@@ -233,7 +236,7 @@ class PeerNode:
     def _handle(self, session: Any, ev: tuple[Any, ...]) -> None:
         kind, a, b = ev
         if kind == "data":
-            self.engine.on_sample(a, b)
+            self.engine.on_sample(a, b, checked=True)
         elif kind == "frame":
             self.engine.on_own_frames(self._frame_batch((a, b)))
         elif kind == "live":

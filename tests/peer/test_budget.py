@@ -31,7 +31,7 @@ def test_flood_of_random_humans_is_shed_and_never_reaches_the_model():
         vote(eng, "r3", f)
         clock.t += 0.1
         eng.poll()
-    by = eng.guard.by_reason
+    by = eng.rejected_by_reason()
     assert by[G.FLOOD] + by[G.UNANNOUNCED] >= 0.95 * 20 * 200
     assert eng.frames_decided == 20
     decided_humans = {h for _f, h, _o in eng.perception.decided}
@@ -44,9 +44,9 @@ def test_embedding_before_the_seen_is_taken_back_when_the_seen_does_not_name_it(
     emb(eng, "r2", 5, human=9)  # buffered: our frame 5 is not here yet
     emb(eng, "r2", 5, human=1)
     seen(eng, "r2", 5, [1])
-    assert eng.guard.by_reason[G.UNANNOUNCED] == 1
+    assert eng.rejected_by_reason()[G.UNANNOUNCED] == 1
     emb(eng, "r2", 5, human=8)  # after the seen: shed at once
-    assert eng.guard.by_reason[G.UNANNOUNCED] == 2
+    assert eng.rejected_by_reason()[G.UNANNOUNCED] == 2
     own(eng, 5, humans=(1, 9))
     clock.t += 0.05
     eng.poll()
@@ -58,10 +58,10 @@ def test_a_robot_without_seen_may_deliver_a_few_humans_a_frame():
     for h in range(10):
         emb(eng, "r2", 3, human=h)
     # No announcement yet: one human plus the slack pass, the rest is a flood.
-    assert eng.guard.by_reason[G.FLOOD] == 7
+    assert eng.rejected_by_reason()[G.FLOOD] == 7
 
 
 def test_unknown_robot_is_rejected_before_decoding():
     eng, _clock, _out = make(peers=())
     eng.on_sample("swarm/default/robot/r9/embedding/1", b"\xc1garbage")
-    assert eng.guard.by_reason == {G.UNKNOWN_ROBOT: 1}
+    assert eng.rejected_by_reason() == {G.UNKNOWN_ROBOT: 1}

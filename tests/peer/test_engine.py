@@ -155,11 +155,11 @@ def test_bad_payloads_are_counted_and_never_reach_the_model():
     eng.on_sample(frame_key("default", "r1"), b"\x00")  # broken own frame
     emb(eng, "r2", 40)
     emb(eng, "r2", 40)  # replay
-    by = eng.guard.as_dict()
+    by = eng.rejected_by_reason()
     assert by == {"undecodable": 1, "schema": 1, "nonfinite": 1, "size": 1, "version": 1,
                   "mismatch": 1, G.UNKNOWN_ROBOT: 1, G.STALE: 1, G.FUTURE: 1, G.SPOOF: 1, G.KEY: 1,
                   G.REPLAY: 1}
-    assert eng.guard.total == 12
+    assert eng.counters()["rejected"] == 12
     # Deciding goes on with the one good embedding.
     emb(eng, "r3", 40)
     assert kinds(eng.drain()) == ["vote"]
@@ -198,7 +198,7 @@ def test_new_episode_and_own_frame_replay():
         eng.poll()
     assert eng.frames_decided == 30
     own(eng, 29, source="sim")
-    assert eng.guard.by_reason[G.REPLAY] == 1
+    assert eng.rejected_by_reason()[G.REPLAY] == 1
     own(eng, 0, source="sim")
     assert eng.episodes == 1 and eng.perception.resets == 1 and eng.last_frame == 0
 

@@ -25,7 +25,7 @@ def test_forged_restart_from_another_source_is_counted_and_ignored():
     own(eng, 0, source="forger")
     own(eng, 10**9, source="forger")
     own(eng, 30, source="forger")
-    by = eng.guard.by_reason
+    by = eng.rejected_by_reason()
     assert by[G.FRAME_JUMP] == 2 and by[G.SOURCE] == 1
     assert eng.episodes == 0 and eng.perception.resets == 0 and eng.last_frame == 29
     run(eng, clock, [30, 31])
@@ -61,7 +61,7 @@ def test_a_backlog_resumes_at_the_newest_frame():
     eng.poll()
     sent = eng.drain()
     assert {m.frame for m in sent if m.KIND in ("vote", "decision")} == {17, 18, 19}
-    assert eng.guard.by_reason[G.LATE] == 7
+    assert eng.rejected_by_reason()[G.LATE] == 7
 
 
 def test_a_frame_that_arrives_long_after_its_timestamp_is_late():
@@ -70,7 +70,7 @@ def test_a_frame_that_arrives_long_after_its_timestamp_is_late():
     eng.drain()
     old = frame_msg("r1", 10, [1], ts=time.time() - 10.0)  # queued somewhere for 10 s
     eng.on_own_frames([(encode(old), "sim")])
-    assert eng.guard.by_reason[G.LATE] == 1 and kinds(eng.drain()) == []
+    assert eng.rejected_by_reason()[G.LATE] == 1 and kinds(eng.drain()) == []
     run(eng, clock, [11])
     assert "decision" in kinds(eng.drain())
 
@@ -85,4 +85,4 @@ def test_a_round_frozen_past_the_bound_publishes_nothing():
     clock.t += 10.0  # ... and the process is frozen for 10 s
     eng.poll()
     assert not [m for m in eng.drain() if m.KIND in ("vote", "decision")]
-    assert eng.guard.by_reason[G.LATE] == 1
+    assert eng.rejected_by_reason()[G.LATE] == 1

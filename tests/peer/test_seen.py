@@ -122,7 +122,7 @@ def test_seen_goes_through_the_guard_and_the_drops():
     eng.on_sample(seen_key("default", "r2"), b"\x92\x01\x02")  # not a map
     eng.on_sample(seen_key("default", "r1"), encode(SeenMsg(robot="r1", frame=30, ts=1.0,
                                                             humans=[])))  # our own key
-    assert eng.guard.as_dict() == {G.REPLAY: 1, G.UNKNOWN_ROBOT: 1, G.STALE: 1,
+    assert eng.rejected_by_reason() == {G.REPLAY: 1, G.UNKNOWN_ROBOT: 1, G.STALE: 1,
                                    "mismatch": 1, "schema": 1, G.SPOOF: 1}
     assert eng.gather.rounds[30].seen == {"r2": frozenset({1})}
     dropper, _c, _o = make(drop=1.0)
