@@ -33,6 +33,15 @@ EXPIRE_CHECKS = 3
 QUERY_TIMEOUT_S = 1.0
 
 
+def ask_info(session: Any, fleet: str, robot: str, on_reply: Any) -> None:
+    """Query ``robot``'s info, every reply to ``on_reply``: no consolidation, or Zenoh would
+    keep one reply of the two holders of one key."""
+    import zenoh
+
+    session.get(info_key(fleet, robot), on_reply, timeout=QUERY_TIMEOUT_S,
+                consolidation=zenoh.ConsolidationMode.NONE)
+
+
 def parse_info_reply(reply: Any) -> dict[str, Any] | None:
     """The JSON of an ``info`` reply, or None when it is not one."""
     ok = getattr(reply, "ok", None)
@@ -61,8 +70,7 @@ class StartProbe:
 
     def _ask(self) -> None:
         with contextlib.suppress(Exception):
-            self.session.get(info_key(self.fleet, self.robot), self._on_reply,
-                             timeout=QUERY_TIMEOUT_S)
+            ask_info(self.session, self.fleet, self.robot, self._on_reply)
 
     def _on_token(self, sample: Any) -> None:
         import zenoh

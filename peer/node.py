@@ -42,7 +42,7 @@ from codec import (
 )
 from peer import guard as G
 from peer.engine import Engine
-from peer.identity import ClashWatch, parse_info_reply
+from peer.identity import ClashWatch, ask_info, parse_info_reply
 from peer.info import build_info
 
 log = logging.getLogger("peer.node")
@@ -269,8 +269,7 @@ class PeerNode:
 
     def _ask_clash(self, session: Any) -> None:
         try:
-            session.get(info_key(self.cfg.fleet, self.cfg.robot), self._on_clash_reply,
-                        timeout=1.0)
+            ask_info(session, self.cfg.fleet, self.cfg.robot, self._on_clash_reply)
         except Exception:
             log.debug("%s: clash check failed", self.cfg.robot, exc_info=True)
 

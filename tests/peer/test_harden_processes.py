@@ -132,3 +132,72 @@ def test_a_peer_frozen_for_10_s_publishes_nothing_stale_after_it_resumes(bank_pa
     # The frozen round (and any backlog) was dropped and counted, not decided.
     final = peer.kind("summary")[-1]
     assert final["rejected_by_reason"].get("late", 0) >= 1, final["rejected_by_reason"]
+
+
+def _infos_of(session, robot: str) -> list[dict]:
+    import json
+
+    import zenoh
+
+    out = []
+    for reply in session.get(f"swarm/default/robot/{robot}/info", timeout=2.0,
+                             consolidation=zenoh.ConsolidationMode.NONE):
+        if reply.ok is not None:
+            out.append(json.loads(reply.ok.payload.to_string()))
+    return out
+
+
+def test_two_holders_of_one_id_that_meet_later_both_log_it_and_the_younger_yields(
+        bank_path, log_dir):
+    from .procs import poll_until
+
+    a_ep, b_ep = endpoint(free_port()), endpoint(free_port())
+    older = Proc("r2-older", peer_argv("r2", listen=a_ep, weights=bank_path), log_dir)
+    younger = None
+    session = None
+    pub = None
+    try:
+        older.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
+        # Two partitions: the second r2 has no link to the first when it starts.
+        younger = Proc("r2-younger", peer_argv("r2", listen=b_ep, weights=bank_path), log_dir)
+        younger.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
+        # The partition heals: a session linked to both, and gossip links the two.
+        import json
+
+        import zenoh
+
+        conf = zenoh.Config()
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        conf.insert_json5("listen/endpoints", json.dumps([endpoint(0)]))
+        conf.insert_json5("connect/endpoints", json.dumps([a_ep, b_ep]))
+        session = zenoh.open(conf)
+        for p in (older, younger):
+            p.wait_for(lambda evs: any(e.get("event") == "clash" for e in evs), 30)
+        assert older.kind("clash")[0]["publishing"] is True
+        assert younger.kind("clash")[0]["publishing"] is False
+        infos = poll_until(lambda: (lambda got: got if len(got) == 2 and all(
+            i["conflict"] for i in got) else None)(_infos_of(session, "r2")), 10)
+        by_zid = {i["zid"]: i for i in infos}
+        old_info = by_zid[older.kind("start")[0]["zid"]]
+        young_info = by_zid[younger.kind("start")[0]["zid"]]
+        assert old_info["conflict"]["publishing"] and not young_info["conflict"]["publishing"]
+        assert old_info["conflict"]["other_zid"] == young_info["zid"]
+        for p in (older, younger):
+            assert "another live peer holds robot id r2" in p.stderr_tail(4000)
+        # The younger one decides but publishes nothing; the older one speaks for r2.
+        frames = [{"r2": synth_frame("r2", i, [1])} for i in range(30)]
+        pub = FramePublisher(session, frames).start()
+        pub.join(20)
+        infos = poll_until(lambda: (lambda got: got if len(got) == 2 and all(
+            i["frames_received"] >= 10 for i in got) else None)(_infos_of(session, "r2")), 15)
+        by_zid = {i["zid"]: i for i in infos}
+        assert by_zid[young_info["zid"]].get("muted", 0) > 0
+        assert by_zid[old_info["zid"]].get("muted", 0) == 0
+        assert by_zid[old_info["zid"]]["tx"].get("decision", 0) > 0
+    finally:
+        if pub is not None:
+            pub.stop.set()
+        if session is not None:
+            session.close()
+        codes = [p.close() for p in (older, younger) if p is not None]
+    assert codes == [0, 0]
