@@ -89,7 +89,6 @@ class Engine:
                                       future_frames=cfg.future_frames)
         self.freshness = Freshness(cfg.late_frames, cfg.deadline_s + cfg.vote_deadline_s)
         self.newest_frame: int | None = None  # newest own frame index taken in (this episode)
-        self.episode_start: int | None = None
         self.outbox: list[Message] = []
         # Set by the node: publish the outbox now (the `seen` message must not wait for the GCN).
         self.publish_now: Callable[[], None] | None = None
@@ -277,7 +276,6 @@ class Engine:
         self._rx_ms.clear()
         self.modes.clear()
         self.last_frame = None
-        self.episode_start = f
 
     # -- other robots' messages --------------------------------------------------------------
     def _other(self, kind: str, robot: str, key_human: int | None, key: str, payload: bytes,

@@ -162,8 +162,8 @@ FIELDS: dict[str, dict[str, str]] = {
         "mode": "str", "probs": "bin",
     },
     "decision": {
-        **_HEADER, "human": "int", "pred": "int", "mode": "str", "n": "int",
-        "voters": "strs", "weights": "bin",
+        **_HEADER, "human": "int", "frame_ts": "float", "pred": "int", "mode": "str",
+        "n": "int", "voters": "strs", "weights": "bin",
     },
     "seen": {**_HEADER, "humans": "ints"},
 }

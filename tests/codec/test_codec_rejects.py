@@ -17,6 +17,7 @@ from codec import (
     EMBEDDING_DIM,
     MAX_PAYLOAD_BYTES,
     REASONS,
+    SCHEMA_VERSION,
     CodecError,
     DecisionMsg,
     EmbeddingMsg,
@@ -97,7 +98,8 @@ def mutations(draw: st.DrawFn) -> tuple[str, dict[str, Any], str]:
         m[name] = draw(st.sampled_from(WRONG_TYPES[wtype]))
         return kind, m, "schema"
     if op == "version":
-        m[name] = draw(st.sampled_from([0, 2, 99, -1, 2**40]))
+        m[name] = draw(st.sampled_from([0, SCHEMA_VERSION - 1, SCHEMA_VERSION + 1, 99, -1,
+                                        2**40]))
         return kind, m, "version"
     if op == "nonfinite":
         m[name] = draw(st.sampled_from([math.nan, math.inf, -math.inf]))
