@@ -28,9 +28,14 @@ pytestmark = pytest.mark.timeout(180)
 
 
 def test_a_second_peer_with_a_running_robot_id_exits_2(bank_path, log_dir):
+    # As in the demo: r1 listens, the others connect to it and gossip meshes them.
     hub = endpoint(free_port())
-    first = Proc("r2-first", peer_argv("r2", listen=hub, weights=bank_path), log_dir)
+    r1 = Proc("r1-hub", peer_argv("r1", listen=hub, weights=bank_path), log_dir)
+    first = None
     try:
+        r1.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
+        first = Proc("r2-first", peer_argv("r2", listen=endpoint(0), connect=hub,
+                                           weights=bank_path), log_dir)
         first.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
         second = subprocess.run(
             peer_argv("r2", listen=endpoint(0), connect=hub, weights=bank_path),
@@ -48,7 +53,8 @@ def test_a_second_peer_with_a_running_robot_id_exits_2(bank_path, log_dir):
         finally:
             assert other.close() == 0
     finally:
-        assert first.close() == 0
+        codes = [p.close() for p in (first, r1) if p is not None]
+    assert codes == [0, 0]
 
 
 def test_a_peer_frozen_for_10_s_publishes_nothing_stale_after_it_resumes(bank_path, log_dir):

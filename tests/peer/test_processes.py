@@ -238,6 +238,9 @@ def test_bad_payloads_are_counted_and_deciding_goes_on(swarm):
                 d = {x: by.get(x, 0) - was.get(x, 0) for x in by}
                 if any(d.get(x, 0) < n for x, n in want.items()) or d.get("stale", 0) < 1:
                     return None
+                # (info is a snapshot, up to 0.5 s old: wait for the last frames too)
+                if i["frames"] - before[r]["frames"] < 45:
+                    return None
             return infos
 
         infos = poll_until(counted, 10, every=0.3)
