@@ -3,7 +3,7 @@ import pickle
 import pytest
 import torch
 
-from swarm.bundle import ModelBank
+from swarm.bundle import BankError, ModelBank
 from swarm.config import BankConfig
 
 
@@ -25,10 +25,23 @@ def test_save_load_roundtrip(tmp_path, tiny_bank):
     assert sorted(loaded.collective) == ["2", "3"]
 
 
-def test_arbitrary_pickles_are_refused(tmp_path):
+def test_arbitrary_pickles_are_refused(tmp_path, capsys):
     path = tmp_path / "evil.pt"
     torch.save({"format": 1, "payload": Evil()}, path)
-    with pytest.raises(pickle.UnpicklingError):
+    with pytest.raises(BankError, match="refused, never run") as info:
+        ModelBank.load(path)
+    assert isinstance(info.value.__cause__, pickle.UnpicklingError)
+    assert "pwned" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("content", [b"", b"random bytes, not a torch file", None])
+def test_files_that_are_no_bank_raise_a_bank_error_naming_them(tmp_path, content):
+    path = tmp_path / "x.pt"
+    if content is None:
+        torch.save({"format": 1, "meta": {}}, path)  # a dict without its keys
+    else:
+        path.write_bytes(content)
+    with pytest.raises(BankError, match=r"x\.pt"):
         ModelBank.load(path)
 
 
