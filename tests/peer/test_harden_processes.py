@@ -137,6 +137,8 @@ def test_a_peer_frozen_for_10_s_publishes_nothing_stale_after_it_resumes(bank_pa
     assert all(f >= newest_published(t) - slack - 1 for t, _, f in out), out[:10]
     # The frozen round (and any backlog) was dropped and counted, not decided.
     final = peer.kind("summary")[-1]
+    print(f"\nfrozen at frame {k_stop}, resumed at {k_cont}; first decision after: frame "
+          f"{min(e['frame'] for e in after)}; rejected {final['rejected_by_reason']}")
     assert final["rejected_by_reason"].get("late", 0) >= 1, final["rejected_by_reason"]
 
 
