@@ -4,7 +4,7 @@
 
 Follows the swarm's frame clock on ``sim/truth`` and publishes, at ``--rate`` a second, valid
 embedding messages claiming the given robots, with random human ids and frames inside the
-window the peers accept (``--behind`` .. ``--ahead`` of the current frame). What a robot does
+window the peers accept (``--behind`` 20 .. ``--ahead`` 50 of the current frame). What a robot does
 with them shows in its ``info`` (``rejected_by_reason``: ``flood``, ``unannounced``; the
 robots named see ``spoof``). Meanwhile it asks every robot's ``info`` twice a second, to
 show whether the peers still answer. Prints one JSON line at the end: messages sent, seconds,
@@ -37,7 +37,7 @@ def flood_payload(robot: str, human: int, frame: int, emb: bytes,
 
 
 def run_flood(session, robots: list[str], rate: float, seconds: float, fleet: str = "default",
-              behind: int = 5, ahead: int = 20, wait_s: float = 30.0, seed: int = 0,
+              behind: int = 20, ahead: int = 50, wait_s: float = 30.0, seed: int = 0,
               start_frame: int = 0, version: int = SCHEMA_VERSION,
               stop: threading.Event | None = None) -> dict[str, float]:
     """Flood for ``seconds`` once the frame clock reaches ``start_frame`` (waits up to
@@ -123,6 +123,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--fleet", default="default")
     p.add_argument("--wait-s", type=float, default=60.0, help="wait this long for frames")
     p.add_argument("--start-frame", type=int, default=0, help="start at this frame index")
+    p.add_argument("--behind", type=int, default=20,
+                   help="frames up to this far behind the current one (the peers' stale bound)")
+    p.add_argument("--ahead", type=int, default=50,
+                   help="frames up to this far ahead (the peers' future bound)")
     p.add_argument("--schema-version", type=int, default=SCHEMA_VERSION,
                    help="the `v` to write (to flood a build of another schema version)")
     add_zenoh_args(p)
@@ -135,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         out = run_flood(session, args.robots, args.rate, args.seconds, args.fleet,
-                        wait_s=args.wait_s, start_frame=args.start_frame,
+                        behind=args.behind, ahead=args.ahead, wait_s=args.wait_s,
+                        start_frame=args.start_frame,
                         version=args.schema_version)
     except RuntimeError as exc:
         print(f"flood: {exc}", file=sys.stderr)
