@@ -23,17 +23,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import zenoh
-
     from peer.watch import run_watch
-    from peer.zenoh_args import zenoh_config
+    from peer.zenoh_args import open_session, zenoh_config
 
     try:
-        conf = zenoh_config(args)
+        session = open_session(zenoh_config(args))
     except ValueError as exc:
         print(f"swarm watch: {exc}", file=sys.stderr)
         return 2
     stop = stop_on_signals()
-    with zenoh.open(conf) as session:
+    with session:
         return run_watch(session, args.fleet, max(0.2, args.interval), args.once, sys.stdout,
                          stop)

@@ -134,3 +134,15 @@ def test_demo_with_stdout_on_a_full_disk_exits_2():
     with open("/dev/full", "w") as full:
         res = swarm("demo", "--port", str(free_port()), "--seconds", "1", stdout=full)
     assert_usage_error(res, "stdout: cannot write: No space left on device")
+
+
+@pytest.mark.parametrize(("args", "needles"), [
+    (["--listen", "tcp/127.0.0.1:99999"], ["tcp/127.0.0.1:99999", "invalid port"]),
+    (["--lease-ms", "5"], ["--lease-ms must be at least 100 ms"]),
+    (["--config", "/nonexistent/zenoh.json5"], ["--config /nonexistent/zenoh.json5"]),
+])
+def test_watch_rejects_bad_local_input(args, needles):
+    argv = ["watch", "--once", "--no-multicast-scouting"]
+    if "--listen" not in args:
+        argv += ["--listen", endpoint(0)]
+    assert_usage_error(swarm(*argv, *args), *needles)
