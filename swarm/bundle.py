@@ -22,6 +22,7 @@ from torch import nn
 from swarm.baselines.cnn1d import CNN1DGRU
 from swarm.baselines.cvm import CVMConfig
 from swarm.config import BankConfig
+from swarm.errors import InputError
 from swarm.nn.gcn import GCN, GNNHead
 from swarm.nn.temporal import CollectiveGRU, EgoGRU
 
@@ -121,7 +122,7 @@ class ModelBank(nn.Module):
                             f"{str(exc).splitlines()[0][:200] if str(exc) else ''})") from exc
 
 
-class BankError(ValueError):
+class BankError(InputError):
     """A weights file that cannot be used as a model bank (the message names the file)."""
 
 

@@ -12,6 +12,7 @@ import logging
 import sys
 
 from peer.logs import silence_stdout
+from swarm.errors import InputError
 from swarm_cli.errors import usage_error
 
 # Subcommand name -> module in swarm_cli. Imported lazily so that `swarm dataset` does not pay
@@ -64,11 +65,22 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         silence_stdout()  # the reader went away (| head): nothing more to say
         return 0
+    except InputError as exc:  # a file or flag the user gave (e.g. --weights that is no bank)
+        return usage_error(args.command, str(exc))
+    except (FileNotFoundError, FileExistsError, NotADirectoryError, IsADirectoryError,
+            PermissionError) as exc:  # a path the user gave
+        return usage_error(args.command, _path_error(exc))
     except OSError as exc:
         if not _stdout_broken():
             raise
         silence_stdout()
         return usage_error(args.command, f"stdout: cannot write: {exc.strerror or exc}")
+
+
+def _path_error(exc: OSError) -> str:
+    if exc.filename is not None and exc.strerror:
+        return f"{exc.filename}: {exc.strerror}"
+    return str(exc)
 
 
 def _stdout_broken() -> bool:
