@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+# 2: identity and exact pose left the frame (kp by detection row, seen carries track reports,
+#    truth carries views); decision carries `frame_ts`, the source timestamp (docs/wire.md).
 SCHEMA_VERSION = 2
 
 EMBEDDING_DIM = 128

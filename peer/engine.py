@@ -30,19 +30,27 @@ from codec import (
     CodecError,
     DecisionMsg,
     EmbeddingMsg,
+    FrameMsg,
     Message,
     VoteMsg,
+    decode_frame,
     decode_sample,
     parse_key,
 )
 from peer import guard as G
+from peer.budget import SenderBudget
 from peer.config import PeerConfig
 from peer.drops import DropInjector
+from peer.follow import RESTART as FOLLOW_RESTART
+from peer.follow import TAKE as FOLLOW_TAKE
+from peer.follow import FrameFollower
 from peer.frames import observation_from_msg
+from peer.freshness import Freshness
 from peer.gather import EMB, SEEN, VOTE, FrameGather, Round
 from peer.logs import EventLog
 from peer.membership import Membership
 from peer.perception import OwnVote, Perception
+from peer.prefilter import KeyFilter
 from peer.worker_ids import WorkerIds
 from swarm.consensus import SimpleVote, consensus
 from swarm.observation import FrameObservation
@@ -73,6 +81,15 @@ class Engine:
         self.drops = DropInjector(cfg.drop, cfg.seed, cfg.robot)
         self.gather = FrameGather(deadline_s=cfg.deadline_s, vote_deadline_s=cfg.vote_deadline_s,
                                   grace_s=cfg.grace_s)
+        self.budget = SenderBudget(clock)
+        # The node calls it from Zenoh's thread and sets its on_spoof (a clone of our id?).
+        self.keyfilter = KeyFilter(cfg.robot, cfg.fleet, is_alive=self.membership.is_alive,
+                                   budget=self.budget, log_rate_per_s=cfg.log_rate_per_s,
+                                   clock=clock)
+        self.follower = FrameFollower(stale_frames=cfg.stale_frames,
+                                      future_frames=cfg.future_frames)
+        self.freshness = Freshness(cfg.late_frames, cfg.deadline_s + cfg.vote_deadline_s)
+        self.newest_frame: int | None = None  # newest own frame index taken in (this episode)
         self.outbox: list[Message] = []
         # Set by the node: publish the outbox now (the `seen` message must not wait for the GCN).
         self.publish_now: Callable[[], None] | None = None
@@ -111,10 +128,15 @@ class Engine:
                 self.events.peers(self.membership.peers(), joined=parsed.robot)
         elif self.membership.delete(parsed.robot):
             self.gather.peer_left(parsed.robot)
+            self.budget.forget(parsed.robot)
             self.events.peers(self.membership.peers(), left=parsed.robot)
             self._run_steps(self.clock())
 
-    def on_sample(self, key: str, payload: bytes) -> None:
+    def on_sample(self, key: str, payload: bytes, source: str | None = None,
+                  checked: bool = False) -> None:
+        """One sample; ``source``: the publisher's Zenoh id from the sample's source info (own
+        frames only, peer/follow.py); ``checked``: the key-only checks already ran (in the
+        node's Zenoh callback, peer/prefilter.py)."""
         now = self.clock()
         try:
             parsed = parse_key(key)
@@ -127,12 +149,22 @@ class Engine:
         try:
             if parsed.kind == "frame":
                 if parsed.robot == self.me:
-                    self._own_frame(key, payload, now)
+                    self._own_frames([(payload, source)], now)
             elif parsed.kind in (EMB, VOTE, SEEN):
-                self._other(parsed.kind, parsed.robot, key, payload, now)
+                self._other(parsed.kind, parsed.robot, parsed.human, key, payload, now,
+                            checked)
         except Exception:  # a bug must not kill the robot: count, log, go on
             self.errors += 1
             log.exception("%s: error handling %s", self.me, key)
+
+    def on_own_frames(self, batch: list[tuple[bytes, str | None]]) -> None:
+        """Own frames that were waiting together (payload, source): the older ones of a
+        backlog are dropped as late, the newest decided (peer/freshness.py)."""
+        try:
+            self._own_frames(batch, self.clock())
+        except Exception:
+            self.errors += 1
+            log.exception("%s: error handling own frames", self.me)
 
     def poll(self) -> None:
         """Advance rounds whose deadline has passed."""
@@ -142,28 +174,50 @@ class Engine:
         return self.gather.next_deadline(self.clock())
 
     # -- own frames --------------------------------------------------------------------------
-    def _own_frame(self, key: str, payload: bytes, now: float) -> None:
-        try:
-            msg = decode_sample(key, payload)
-        except CodecError as exc:
-            self.guard.reject(exc.reason, "frame", str(exc))
-            return
-        f = int(msg.frame)
-        if self.last_frame is not None and f <= self.last_frame:
-            if f == 0 or f < self.last_frame - self.cfg.stale_frames:
+    def _own_frames(self, batch: list[tuple[bytes, str | None]], now: float) -> None:
+        taken: list[FrameMsg] = []
+        for payload, source in batch:
+            try:
+                msg = decode_frame(payload)
+            except CodecError as exc:
+                self.guard.reject(exc.reason, "frame", str(exc))
+                continue
+            if msg.robot != self.me:
+                self.guard.reject(G.MISMATCH, "frame", f"payload robot {msg.robot!r}")
+                continue
+            f = int(msg.frame)
+            verdict = self.follower.judge(f, source, now)
+            if verdict == FOLLOW_RESTART:
                 self._new_episode(f)
-            elif f == self.last_frame:
-                self.guard.reject(G.REPLAY, "frame", f"own frame {f} again")
-                return
+                taken = [msg]
+            elif verdict == FOLLOW_TAKE:
+                taken.append(msg)
             else:
-                self.guard.reject(G.STALE, "frame", f"own frame {f} after {self.last_frame}")
-                return
+                self.guard.reject(verdict, "frame", f"own frame {f} (newest {self.follower.last}"
+                                  f", source {source or 'anonymous'})")
+        if not taken:
+            return
+        newest = max(int(m.frame) for m in taken)
+        self.newest_frame = newest if self.newest_frame is None else max(newest,
+                                                                         self.newest_frame)
+        self.guard.advance(self.newest_frame)
+        for msg in taken:
+            f = int(msg.frame)
+            if (self.freshness.stale_index(f, self.newest_frame)
+                    or self.freshness.frame_late(f, float(msg.ts), self.wall(), now)):
+                self.guard.reject(G.LATE, "frame", f"own frame {f}, newest {self.newest_frame}, "
+                                  f"{(self.wall() - float(msg.ts)) * 1000:.0f} ms after its ts")
+                self._run_steps(now, force_before=f)  # rounds that old are late too
+                continue
+            self._own_frame(msg, now)
+
+    def _own_frame(self, msg: FrameMsg, now: float) -> None:
+        f = int(msg.frame)
         self.frames_received += 1
         self.rx["frame"] += 1
         # A newer own frame ends whatever is still gathering for older ones.
         self._run_steps(now, force_before=f)
         self.last_frame = f
-        self.guard.advance(f)
         self._frame_ts[f] = float(msg.ts)
         self._rx_ms[f] = (self.wall() - float(msg.ts)) * 1000.0
         if len(self._frame_ts) > 64:
@@ -225,6 +279,9 @@ class Engine:
         self.episodes += 1
         self.gather.reset()
         self.guard.reset()
+        self.budget.reset()
+        self.freshness.reset()
+        self.newest_frame = None
         self.perception.reset()
         self._own_votes.clear()
         self._frame_ts.clear()
@@ -236,10 +293,10 @@ class Engine:
         self.last_frame = None
 
     # -- other robots' messages --------------------------------------------------------------
-    def _other(self, kind: str, robot: str, key: str, payload: bytes, now: float) -> None:
-        if robot == self.me:
-            # Our subscriber takes remote samples only: this is someone else on our keys.
-            self.guard.reject(G.SPOOF, kind, f"remote sample on our own key {key}")
+    def _other(self, kind: str, robot: str, key_human: int | None, key: str, payload: bytes,
+               now: float, checked: bool = False) -> None:
+        # The cheap checks first, from the key alone: a flood must not cost decoding.
+        if not checked and self.keyfilter.check(kind, robot, key_human, key) is not None:
             return
         if self.drops.drop(kind):
             return
@@ -255,11 +312,23 @@ class Engine:
                                   frame=int(msg.frame), human=h)
         if reason is not None:
             return
+        f = int(msg.frame)
+        if kind == SEEN:
+            humans = frozenset(int(x) for x in msg.humans.tolist())
+            self.budget.announce(robot, f, humans)
+            taken = self.gather.restrict(robot, f, humans)
+            if taken:
+                self.guard.reject(G.UNANNOUNCED, kind, f"{taken} message(s) of {robot} frame {f} "
+                                  "about humans its seen does not name", count=taken)
+        else:
+            shed = self.budget.admit(kind, robot, f, h)
+            if shed is not None:
+                self.guard.reject(shed, kind, f"{robot} frame {f} human {h}")
+                return
         self.rx[kind] += 1
         if kind == SEEN:
             self.identity.receive(msg)  # where the sender sees whom: for our next frame
         item = msg.emb if kind == EMB else msg.humans.tolist() if kind == SEEN else msg
-        f = int(msg.frame)
         self.gather.add(kind, robot, f, h, item, now)
         rnd = self.gather.rounds.get(f)
         if kind == EMB and rnd is not None and rnd.decided and robot in rnd.emb.get(h, {}):
@@ -278,10 +347,25 @@ class Engine:
             if not steps:
                 return
             for st in steps:
-                if st.action == "decide":
+                if self._round_late(st.round, now):
+                    self._drop_round(st.round, now)
+                elif st.action == "decide":
                     self._decide(st.round, now)
                 else:
                     self._conclude(st.round)
+
+    def _round_late(self, rnd: Round, now: float) -> bool:
+        newest = self.newest_frame
+        return ((newest is not None and self.freshness.stale_index(rnd.frame, newest))
+                or now - rnd.t_start > self.freshness.round_limit_s())
+
+    def _drop_round(self, rnd: Round, now: float) -> None:
+        """Too old to decide (or to conclude): no vote, no decision, counted ``late``."""
+        self._own_votes.pop(rnd.frame, None)
+        self.guard.reject(G.LATE, "frame", f"round of frame {rnd.frame} dropped "
+                          f"{(now - rnd.t_start) * 1000:.0f} ms after its frame came "
+                          f"(newest {self.newest_frame})")
+        self.gather.finish(rnd)
 
     def _decide(self, rnd: Round, now: float) -> None:
         votes: dict[int, OwnVote] = {}
@@ -335,10 +419,11 @@ class Engine:
             res = consensus(ballots)
             mode = own[h].mode if h in own else self.modes.get(h, "ego")
             ts = self.wall()
-            self._send(DecisionMsg(robot=self.me, human=h, frame=rnd.frame, ts=ts, pred=res.pred,
-                                   mode=mode, n=res.n, voters=tuple(voters),
-                                   weights=res.weights.astype(np.float32)))
             frame_ts = self._frame_ts.get(rnd.frame)
+            self._send(DecisionMsg(robot=self.me, human=h, frame=rnd.frame, ts=ts,
+                                   frame_ts=frame_ts if frame_ts is not None else ts,
+                                   pred=res.pred, mode=mode, n=res.n, voters=tuple(voters),
+                                   weights=res.weights.astype(np.float32)))
             lat = (ts - frame_ts) * 1000.0 if frame_ts is not None else None
             if not decided and lat is not None and math.isfinite(lat):
                 self.latencies.append(lat)
@@ -382,15 +467,22 @@ class Engine:
         return out
 
     # -- reporting ---------------------------------------------------------------------------
+    def rejected_by_reason(self) -> dict[str, int]:
+        """The guard's rejections and the key filter's (shed in Zenoh's thread), per reason."""
+        out = Counter(self.guard.by_reason)
+        out.update(self.keyfilter.snapshot())
+        return dict(sorted((k, v) for k, v in out.items() if v))
+
     def counters(self) -> dict[str, Any]:
         lat = list(self.latencies)
+        rejected = self.rejected_by_reason()
         return {
             "frames": self.frames_decided,
             "frames_received": self.frames_received,
             "last_frame": self.last_frame,
             "episodes": self.episodes,
-            "rejected": self.guard.total,
-            "rejected_by_reason": self.guard.as_dict(),
+            "rejected": sum(rejected.values()),
+            "rejected_by_reason": rejected,
             "dropped": self.drops.total,
             "dropped_by_kind": self.drops.as_dict(),
             "late": self.gather.late,

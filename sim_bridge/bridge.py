@@ -22,6 +22,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -140,12 +141,14 @@ class BridgeConfig:
     same_clothes: bool = False
 
     def __post_init__(self) -> None:
-        if self.rate_hz <= 0 or self.seconds <= 0:
-            raise ValueError("rate_hz and seconds must be positive")
+        if not self.rate_hz > 0:  # (also NaN)
+            raise ValueError(f"--rate must be > 0 frames per second, got {self.rate_hz}")
+        if not self.seconds > 0:
+            raise ValueError(f"--seconds must be > 0, got {self.seconds}")
         if self.lookahead < 0:
             raise ValueError("lookahead must be >= 0")
         if self.save_every < 1 or self.save_max < 0:
-            raise ValueError("save_every must be >= 1 and save_max >= 0")
+            raise ValueError("--save-every must be >= 1 and --save-max >= 0")
         self.degrade_robots = tuple(self.degrade_robots)
         self.episode_spec()  # validates detector and damage
 
@@ -204,6 +207,18 @@ def wait_for_robots(session, fleet: str, n: int, timeout_s: float,
             time.sleep(0.2)
 
 
+def put_with_source(pub: Any, payload: bytes, seq: int) -> None:
+    """Publish with the publisher's id as source info: the robots follow one frame source
+    by it, and ignore a frame index jump from anyone else (peer/follow.py)."""
+    pid = getattr(pub, "id", None)
+    if pid is None:  # not a Zenoh publisher (tests)
+        pub.put(payload)
+        return
+    import zenoh
+
+    pub.put(payload, source_info=zenoh.SourceInfo(pid, seq))
+
+
 def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
                on_frame: Callable[[int], None] | None = None) -> int:
     """Publish ``cfg.seconds`` of the world at ``cfg.rate_hz``; returns the frames published."""
@@ -242,7 +257,7 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
         # frame's ts is taken just before its own encoding and publication.
         msgs = [frame_msg(obs, ts=0.0) for obs in wf.observations]
         for m in msgs:
-            pubs[m.robot].put(encode(m, ts=time.time()))
+            put_with_source(pubs[m.robot], encode(m, ts=time.time()), k)
         views = truth_views([o.robot for o in wf.observations], wf.det_truth)
         truth_pub.put(encode(truth_msg(wf.frame, wf.humans, future, views=views)))
         published += 1

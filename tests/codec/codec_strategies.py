@@ -140,7 +140,8 @@ def decision_msgs(draw: st.DrawFn) -> DecisionMsg:
     voters = draw(st.lists(ids, min_size=1, max_size=5, unique=True))
     return DecisionMsg(
         robot=draw(ids), human=draw(humans), frame=draw(frames), ts=draw(stamps),
-        pred=draw(labels), mode=draw(modes), n=len(voters), voters=tuple(voters),
+        frame_ts=draw(stamps), pred=draw(labels), mode=draw(modes), n=len(voters),
+        voters=tuple(voters),
         weights=draw(f32s(4, 0.0, 10.0)),
     )
 
@@ -184,8 +185,8 @@ FIELDS: dict[str, dict[str, str]] = {
         "mode": "str", "probs": "bin",
     },
     "decision": {
-        **_HEADER, "human": "int", "pred": "int", "mode": "str", "n": "int",
-        "voters": "strs", "weights": "bin",
+        **_HEADER, "human": "int", "frame_ts": "float", "pred": "int", "mode": "str",
+        "n": "int", "voters": "strs", "weights": "bin",
     },
     "seen": {
         **_HEADER, "humans": "ints", "det": "ints", "pos": "bin", "vel": "bin", "std": "bin",

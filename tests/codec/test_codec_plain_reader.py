@@ -85,7 +85,8 @@ def test_hand_built_payloads_from_the_docs_decode() -> None:
     }, use_bin_type=True))
     assert vote.n_robots == 4
     decision = decode_decision(msgpack.packb({
-        **head, "human": 1, "pred": 2, "mode": "ego", "n": 1, "voters": ["cam7"],
+        **head, "human": 1, "frame_ts": 1.7e9 - 0.01, "pred": 2, "mode": "ego", "n": 1,
+        "voters": ["cam7"],
         "weights": f32(0, 0, 1, 0),
     }, use_bin_type=True))
     assert isinstance(decision, DecisionMsg) and decision.voters == ("cam7",)

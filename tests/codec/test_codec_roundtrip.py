@@ -60,7 +60,7 @@ def make_all() -> list[codec.Message]:
         EmbeddingMsg(robot="r2", human=3, frame=120, ts=2.0, emb=emb, vis=0.5),
         VoteMsg(robot="r2", human=3, frame=120, ts=2.0, pred=1, conf=0.8, vis=0.5,
                 mode="collective-3", probs=[0.1, 0.8, 0.05, 0.05]),
-        DecisionMsg(robot="r2", human=3, frame=120, ts=2.0, pred=1, mode="ego", n=2,
+        DecisionMsg(robot="r2", human=3, frame=120, ts=2.0, frame_ts=1.9, pred=1, mode="ego", n=2,
                     voters=("r1", "r2"), weights=[0.0, 1.5, 0.5, 0.0]),
         SeenMsg(robot="r2", frame=120, ts=2.0, humans=[3, 7], det=[4, 1],
                 pos=[[1.5, -2.0], [7.25, 3.0]], vel=[[0.5, 0.0], [-1.0, 0.25]], std=[0.2, 0.5],

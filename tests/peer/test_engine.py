@@ -36,8 +36,9 @@ def make(peers=("r2", "r3"), **kw):
     return eng, clock, out
 
 
-def own(eng, frame, humans=(1,)):
-    eng.on_sample(frame_key("default", "r1"), encode(frame_msg("r1", frame, list(humans))))
+def own(eng, frame, humans=(1,), source=None):
+    eng.on_sample(frame_key("default", "r1"), encode(frame_msg("r1", frame, list(humans))),
+                  source=source)
 
 
 def emb(eng, robot, frame, human=1, **kw):
@@ -155,11 +156,11 @@ def test_bad_payloads_are_counted_and_never_reach_the_model():
     eng.on_sample(frame_key("default", "r1"), b"\x00")  # broken own frame
     emb(eng, "r2", 40)
     emb(eng, "r2", 40)  # replay
-    by = eng.guard.as_dict()
+    by = eng.rejected_by_reason()
     assert by == {"undecodable": 1, "schema": 1, "nonfinite": 1, "size": 1, "version": 1,
                   "mismatch": 1, G.UNKNOWN_ROBOT: 1, G.STALE: 1, G.FUTURE: 1, G.SPOOF: 1, G.KEY: 1,
                   G.REPLAY: 1}
-    assert eng.guard.total == 12
+    assert eng.counters()["rejected"] == 12
     # Deciding goes on with the one good embedding.
     emb(eng, "r3", 40)
     assert kinds(eng.drain()) == ["vote"]
@@ -193,13 +194,13 @@ def test_peer_leaving_ends_the_wait():
 def test_new_episode_and_own_frame_replay():
     eng, clock, _out = make(peers=())
     for f in range(30):
-        own(eng, f)
+        own(eng, f, source="sim")
         clock.t += 0.1
         eng.poll()
     assert eng.frames_decided == 30
-    own(eng, 29)
-    assert eng.guard.by_reason[G.REPLAY] == 1
-    own(eng, 0)
+    own(eng, 29, source="sim")
+    assert eng.rejected_by_reason()[G.REPLAY] == 1
+    own(eng, 0, source="sim")
     assert eng.episodes == 1 and eng.perception.resets == 1 and eng.last_frame == 0
 
 

@@ -225,7 +225,7 @@ def test_bad_payloads_are_counted_and_deciding_goes_on(swarm):
         m["emb"] = np.zeros(64, np.float32).tobytes()
         bad.append((k7, msgpack.packb(m)))
         m = _raw(emb_msg("r7", k, 1))
-        m["v"] = SCHEMA_VERSION + 1
+        m["v"] = SCHEMA_VERSION - 1  # an older schema
         bad.append((k7, msgpack.packb(m)))
         bad.append((k7, encode(emb_msg("r2", k, 1))))  # r2's name on r7's key
         bad.append((embedding_key("default", "r9", 1), encode(emb_msg("r9", k, 1))))  # no token
@@ -248,6 +248,9 @@ def test_bad_payloads_are_counted_and_deciding_goes_on(swarm):
                 by, was = i["rejected_by_reason"], before[r]["rejected_by_reason"]
                 d = {x: by.get(x, 0) - was.get(x, 0) for x in by}
                 if any(d.get(x, 0) < n for x, n in want.items()) or d.get("stale", 0) < 1:
+                    return None
+                # (info is a snapshot, up to 0.5 s old: wait for the last frames too)
+                if i["frames"] - before[r]["frames"] < 45:
                     return None
             return infos
 
