@@ -23,6 +23,7 @@ SUBCOMMANDS: dict[str, str] = {
     "demo": "swarm_cli.cmd_demo",
     "watch": "swarm_cli.cmd_watch",
     "plot": "swarm_cli.cmd_plot",
+    "fleet": "swarm_cli.cmd_fleet",
 }
 
 
