@@ -3,8 +3,10 @@
 Used by ``swarm demo`` and ``swarm bench``. Peer r1 listens on tcp/127.0.0.1:<port> (outside
 tools connect there); the other peers and the sim listen on an ephemeral loopback port and
 connect to it; Zenoh's gossip then meshes the peers directly. Multicast scouting is off, so
-nothing leaves the machine. Each child's stdout (JSON events) is read on its own thread;
-children are stopped by pid (SIGINT, then SIGKILL after a grace period).
+nothing leaves the machine. With ``SwarmSpec.secure`` (a fleet folder of ``swarm fleet init``)
+every child joins as its fleet member (``--secure``) and every endpoint is ``tls/``. Each
+child's stdout (JSON events) is read on its own thread; children are stopped by pid (SIGINT,
+then SIGKILL after a grace period).
 """
 
 from __future__ import annotations
@@ -26,8 +28,8 @@ from typing import Any
 LOOP = "127.0.0.1"
 
 
-def loop_endpoint(port: int) -> str:
-    return f"tcp/{LOOP}:{port}"
+def loop_endpoint(port: int, scheme: str = "tcp") -> str:
+    return f"{scheme}/{LOOP}:{port}"
 
 
 def port_free(port: int) -> bool:
@@ -137,14 +139,26 @@ class SwarmSpec:
     weights: str | None = None
     peer_args: list[str] = field(default_factory=list)
     sim_args: list[str] = field(default_factory=list)
+    # A fleet folder (swarm fleet init): every process joins as its member, over mutual TLS.
+    secure: str | None = None
 
     @property
     def robot_ids(self) -> list[str]:
         return [f"r{i + 1}" for i in range(self.robots)]
 
     @property
+    def scheme(self) -> str:
+        return "tls" if self.secure else "tcp"
+
+    @property
     def hub(self) -> str:
-        return loop_endpoint(self.port)
+        return loop_endpoint(self.port, self.scheme)
+
+    def endpoint(self, port: int = 0) -> str:
+        return loop_endpoint(port, self.scheme)
+
+    def secure_args(self) -> list[str]:
+        return ["--secure", self.secure] if self.secure else []
 
 
 def _swarm_cmd() -> list[str]:
@@ -180,16 +194,17 @@ class LocalSwarm:
         if s.weights:
             argv += ["--weights", s.weights]
         hub_listener = robot == s.robot_ids[0]
-        argv += _zenoh_flags(s.hub if hub_listener else loop_endpoint(0),
+        argv += _zenoh_flags(s.hub if hub_listener else s.endpoint(0),
                              None if hub_listener else s.hub)
-        return argv + list(s.peer_args)
+        return argv + s.secure_args() + list(s.peer_args)
 
     def sim_argv(self) -> list[str]:
         s = self.spec
         return [*_swarm_cmd(), "sim", "--fleet", s.fleet, "--scenario", str(s.scenario),
                 "--robots", str(s.robots), "--humans", str(s.humans), "--seconds",
                 str(s.seconds), "--seed", str(s.seed), "--wait-robots", str(s.robots),
-                "--wait-s", "60", *_zenoh_flags(loop_endpoint(0), s.hub), *s.sim_args]
+                "--wait-s", "60", *_zenoh_flags(s.endpoint(0), s.hub), *s.secure_args(),
+                *s.sim_args]
 
     def start_peer(self, robot: str) -> Child:
         c = Child(robot, self.peer_argv(robot), self.on_event, self.log_dir, self.env)

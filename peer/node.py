@@ -32,6 +32,7 @@ from codec import (
 )
 from peer.engine import Engine
 from peer.info import build_info
+from peer.linkwatch import LinkWatch
 
 log = logging.getLogger("peer.node")
 
@@ -76,6 +77,8 @@ class PeerNode:
 
         cfg, eng = self.cfg, self.engine
         session = zenoh.open(self.zconf)
+        # A peer whose TLS handshakes all fail says so within 5 s (peer/linkwatch.py).
+        links = LinkWatch.for_config(session, self.zconf, cfg.robot).start()
         entities: list[Any] = []
         token = None
         try:
@@ -106,6 +109,7 @@ class PeerNode:
             self._loop(session, stop)
             return 0
         finally:
+            links.stop()
             eng.events.defer = False
             eng.events.flush()
             try:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import shutil
 import signal
 import sys
 import threading
@@ -36,6 +37,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the summary")
     p.add_argument("--port", type=int, default=7447, help="r1 listens on tcp/127.0.0.1:PORT")
     p.add_argument("--fleet", default="default")
+    p.add_argument("--secure", nargs="?", const="", default=None, metavar="DIR",
+                   help="mutual TLS and access control with the fleet in DIR (swarm fleet "
+                        "init DIR --robots r1 ... rN); without DIR, a throwaway fleet in a "
+                        "temporary folder. r1 then listens on tls/127.0.0.1:PORT")
     p.add_argument("--weights", default=None, help="model bank (default: packaged)")
     p.add_argument("--quiet", action="store_true", help="do not print mode changes")
     p.add_argument("--log-dir", type=Path, default=None, metavar="DIR",
@@ -49,9 +54,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from peer.launch import LocalSwarm, loop_endpoint, port_free
-    from peer.logs import format_mode_line
-    from peer.scoring import format_table, summarize
+    from peer.launch import port_free
 
     try:
         cam = camera_options(args)
@@ -65,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         print("swarm demo: --drop must be within [0, 1]", file=sys.stderr)
         return 2
     if not port_free(args.port):
-        print(f"swarm demo: tcp/127.0.0.1:{args.port} is in use; pick another --port",
+        print(f"swarm demo: 127.0.0.1:{args.port} is in use; pick another --port",
               file=sys.stderr)
         return 2
     weights = args.weights
@@ -76,7 +79,41 @@ def run(args: argparse.Namespace) -> int:
             print(f"swarm demo: no model bank at {default_weights_path()} "
                   "(make weights, or pass --weights)", file=sys.stderr)
             return 2
+    try:
+        secure, throwaway = _secure_fleet(args)
+    except ValueError as exc:
+        print(f"swarm demo: {exc}", file=sys.stderr)
+        return 2
+    try:
+        return _run(args, cam, weights, secure)
+    finally:
+        if throwaway:
+            shutil.rmtree(secure, ignore_errors=True)
+
+
+def _secure_fleet(args: argparse.Namespace) -> tuple[str | None, bool]:
+    """The fleet folder to run with and whether it is a throwaway one; checks every member."""
+    from peer.fleet.runtime import check_local_fleet, throwaway_fleet
+
+    if args.secure is None:
+        return None, False
+    robots = [f"r{i + 1}" for i in range(args.robots)]
+    if args.secure == "":
+        root = throwaway_fleet(robots, args.fleet)
+        print(f"throwaway fleet in {root}", flush=True)
+        return str(root), True
+    check_local_fleet(args.secure, robots)
+    return str(Path(args.secure).resolve()), False
+
+
+def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
+         secure: str | None) -> int:
+    from peer.launch import LocalSwarm
+    from peer.logs import format_mode_line
+    from peer.scoring import format_table, summarize
+
     spec = swarm_spec(args, cam, weights)
+    spec.secure = secure
     out_lock = threading.Lock()
 
     def on_event(name: str, ev: dict) -> None:
@@ -106,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"peer {r} did not start:\n{swarm.peers[r].stderr_tail()}",
                       file=sys.stderr)
             return 1
-        session = _open_session(spec.hub, loop_endpoint(0))
+        session = _open_session(spec.hub, spec.endpoint(0), spec.secure)
         from codec import truth_key
 
         sub = session.declare_subscriber(truth_key(spec.fleet),
@@ -175,9 +212,15 @@ def swarm_spec(args: argparse.Namespace, cam: CameraOptions, weights: str | None
                      sim_args=cam.argv())
 
 
-def _open_session(connect: str, listen: str):
+def _open_session(connect: str, listen: str, secure: str | None = None):
+    """The demo's own session (it scores against sim/truth): as the fleet's watch member
+    when the swarm is secure."""
     import zenoh
 
+    if secure:
+        from peer.fleet.runtime import session_config
+
+        return zenoh.open(session_config(Path(secure) / "watch", [listen], [connect]))
     conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps("peer"))
     conf.insert_json5("scouting/multicast/enabled", json.dumps(False))

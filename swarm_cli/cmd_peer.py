@@ -6,6 +6,7 @@ import argparse
 import logging
 import signal
 
+from peer.fleet.runtime import add_secure_arg
 from peer.zenoh_args import add_zenoh_args
 from swarm_cli.signals import stop_on_signals
 
@@ -17,7 +18,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "peer", help="run one robot peer on Zenoh",
         description="A robot peer: embeds its camera frames, exchanges embeddings and votes "
                     "with the other live robots, runs the consensus, publishes decisions.")
-    p.add_argument("--robot", required=True, help="robot id, e.g. r1")
+    p.add_argument("--robot", default=None,
+                   help="robot id, e.g. r1 (with --secure: taken from the certificate; a "
+                        "--robot that disagrees is an error)")
     p.add_argument("--fleet", default="default", help="fleet name (default: %(default)s)")
     p.add_argument("--drop", type=float, default=0.0, metavar="P",
                    help="drop each incoming message from another robot with probability P")
@@ -38,16 +41,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="the detector feeding this robot's frames: selects the bank "
                         "swarm/weights/<detector>.pt when one exists (else default.pt, with "
                         "a warning); reported in the info JSON")
+    add_secure_arg(p, "a robot")
     add_zenoh_args(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from peer.config import PeerConfig
+    from peer.fleet.runtime import apply_secure
     from peer.zenoh_args import zenoh_config
 
     try:
-        cfg = PeerConfig(robot=args.robot, fleet=args.fleet, drop=args.drop, seed=args.seed,
+        # The fleet's files are checked before anything else (and before any session opens).
+        member = apply_secure(args, "robot", args.robot)
+        robot = member.id if member is not None else args.robot
+        if robot is None:
+            raise ValueError("--robot is required (or --secure DIR: the certificate names it)")
+        cfg = PeerConfig(robot=robot, fleet=args.fleet, drop=args.drop, seed=args.seed,
                          weights=args.weights, log_json=args.log_json,
                          deadline_ms=args.deadline_ms, vote_deadline_ms=args.vote_deadline_ms,
                          grace_ms=args.grace_ms,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 
+from peer.fleet.runtime import add_secure_arg
 from peer.zenoh_args import add_zenoh_args
 from swarm_cli.camera_args import add_camera_args, camera_options
 from swarm_cli.signals import stop_on_signals
@@ -36,6 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="with --save-images: every N-th frame only (default 10: 1 per second)")
     p.add_argument("--save-max", type=int, default=1000, metavar="N",
                    help="with --save-images: at most N images in all (default 1000)")
+    add_secure_arg(p, "the member sim")
     add_zenoh_args(p)
     p.set_defaults(func=run)
 
@@ -43,10 +45,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import zenoh
 
+    from peer.fleet.runtime import apply_secure
+    from peer.linkwatch import LinkWatch
     from peer.zenoh_args import zenoh_config
     from sim_bridge.bridge import BridgeConfig, run_bridge
 
     try:
+        apply_secure(args, "sim")
         cam = camera_options(args)
         cfg = BridgeConfig(fleet=args.fleet, scenario=args.scenario, robots=args.robots,
                            humans=args.humans, seconds=args.seconds, seed=args.seed,
@@ -61,10 +66,13 @@ def run(args: argparse.Namespace) -> int:
         return 2
     stop = stop_on_signals()
     with zenoh.open(zconf) as session:
+        links = LinkWatch.for_config(session, zconf, "sim").start()
         try:
             n = run_bridge(session, cfg, stop)
         except ValueError as exc:
             log.error("%s", exc)
             return 2
+        finally:
+            links.stop()
     log.info("sim: published %d frames", n)
     return 0

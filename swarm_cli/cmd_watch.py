@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from peer.fleet.runtime import add_secure_arg
 from peer.zenoh_args import add_zenoh_args
 from swarm_cli.signals import stop_on_signals
 
@@ -18,6 +19,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--fleet", default="default")
     p.add_argument("--interval", type=float, default=1.0, help="refresh period (s)")
     p.add_argument("--once", action="store_true", help="print one snapshot and exit")
+    add_secure_arg(p, "the read-only member watch")
     add_zenoh_args(p)
     p.set_defaults(func=run)
 
@@ -25,15 +27,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import zenoh
 
+    from peer.fleet.runtime import apply_secure
+    from peer.linkwatch import LinkWatch
     from peer.watch import run_watch
     from peer.zenoh_args import zenoh_config
 
     try:
+        apply_secure(args, "watch")
         conf = zenoh_config(args)
     except ValueError as exc:
         print(f"swarm watch: {exc}", file=sys.stderr)
         return 2
     stop = stop_on_signals()
     with zenoh.open(conf) as session:
-        return run_watch(session, args.fleet, max(0.2, args.interval), args.once, sys.stdout,
-                         stop)
+        links = LinkWatch.for_config(session, conf, "watch").start()
+        try:
+            return run_watch(session, args.fleet, max(0.2, args.interval), args.once,
+                             sys.stdout, stop)
+        finally:
+            links.stop()

@@ -167,3 +167,22 @@ def session_config(member_dir: Path, listen: list[str], connect: list[str],
     conf.insert_json5("connect/endpoints", json.dumps(connect))
     conf.insert_json5("scouting/multicast/enabled", json.dumps(multicast))
     return conf
+
+
+def check_local_fleet(root: str | Path, robots: list[str]) -> None:
+    """Before a local swarm starts (demo, bench): every process's member checks out."""
+    for r in robots:
+        resolve_member(root, r, "robot")
+    resolve_member(root, None, SIM)
+    resolve_member(root, None, WATCH)
+
+
+def throwaway_fleet(robots: list[str], fleet: str = "default") -> Path:
+    """A fleet in a new temporary folder (the caller deletes it): ``swarm demo --secure``."""
+    import tempfile
+
+    from peer.fleet.store import FleetSpec, init_fleet
+
+    root = Path(tempfile.mkdtemp(prefix="swarm-fleet-"))
+    init_fleet(root, robots, FleetSpec(fleet=fleet, days=1))
+    return root
