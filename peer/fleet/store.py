@@ -57,7 +57,10 @@ class FleetSpec:
             raise FleetError(f"fleet name {self.fleet!r}: expected [A-Za-z0-9_-]{{1,32}}")
         if self.days < 1 or self.ca_days < 1:
             raise FleetError("--days and --ca-days must be >= 1")
-        certs.Sans(tuple(self.ips), tuple(self.dns))  # raises on a bad address
+        try:
+            certs.Sans(tuple(self.ips), tuple(self.dns))
+        except ValueError as exc:
+            raise FleetError(str(exc)) from exc
 
     @property
     def sans(self) -> certs.Sans:
