@@ -127,7 +127,20 @@ def _load_config(config: Path) -> Any:
     try:
         return zenoh.Config.from_file(str(config))
     except Exception as exc:  # zenoh.ZError: unreadable or invalid JSON5
-        raise FleetError(f"{config}: not a valid Zenoh config ({exc})") from exc
+        raise FleetError(f"{config}: not a valid Zenoh config ({_one_line(exc)})") from exc
+
+
+def _one_line(exc: Exception) -> str:
+    """Zenoh's parse errors span lines and end in a Rust source path: keep what and where."""
+    import re
+
+    text = str(exc)
+    where = re.search(r"-->\s*(\d+):(\d+)", text)
+    what = re.search(r"=\s*(.+?)(?:\s+at\s+/\S+\.rs:\d+)?\.?\s*$", text, re.S)
+    if what:
+        msg = " ".join(what.group(1).split())
+        return f"line {where.group(1)} column {where.group(2)}: {msg}" if where else msg
+    return " ".join(re.sub(r"\s+at\s+/\S+\.rs:\d+\.?", "", text).split())
 
 
 def _fleet_name(member_dir: Path) -> str | None:
