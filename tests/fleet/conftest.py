@@ -22,3 +22,7 @@ def other_fleet_dir(tmp_path: Path) -> Path:
     root = tmp_path / "other"
     init_fleet(root, ["r1", "r2", "r3"], FleetSpec())
     return root
+
+
+# The small random model bank of the peer tests: a real `swarm peer` without training.
+from tests.peer.conftest import bank_path  # noqa: E402, F401
