@@ -5,7 +5,10 @@
 * ``e2e_ms``: 4 peers and the sim on loopback, no loss: time from a frame's publication by
   the sim (the FrameMsg's ``ts``) to each robot's published decision for it;
 * ``zenoh_rtt_ms``: in the same run, at the same 10 Hz pace, a ping from this process to a
-  bare Zenoh echo process and back: what the network itself costs (one way is about half).
+  bare Zenoh echo process and back: what the network itself costs (one way is about half);
+* ``e2e_tls_ms`` (``swarm bench --secure``): ``e2e_ms`` again with every process a member of a
+  throwaway fleet over mutual TLS with access control, right after the plain run, and
+  ``tls_overhead``: the ratio of the two (docs/security.md).
 
 ``python -m peer.bench_net echo --connect ENDPOINT`` is the echo process.
 """
@@ -131,8 +134,10 @@ def echo_main(argv: list[str]) -> int:
     return 0
 
 
-def measure_network(args: argparse.Namespace) -> dict[str, Any]:
-    """One loopback run: 4 peers + sim + echo; returns e2e_ms and zenoh_rtt_ms."""
+def measure_network(args: argparse.Namespace, secure: str | None = None) -> dict[str, Any]:
+    """One loopback run: 4 peers + sim (+ echo when plain); returns e2e_ms and zenoh_rtt_ms.
+    ``secure``: a fleet folder; every process joins as its member over TLS (no echo: the
+    fleet's access control has no bench keys)."""
     from peer.launch import Child, LocalSwarm, SwarmSpec, loop_endpoint, port_free
 
     robots = int(getattr(args, "robots", 4) or 4)
@@ -148,7 +153,7 @@ def measure_network(args: argparse.Namespace) -> dict[str, Any]:
         raise RuntimeError(f"port {port} in use")
     spec = SwarmSpec(robots=robots, humans=1, scenario=int(getattr(args, "net_scenario", 3)),
                      seconds=seconds, drop=0.0, seed=int(getattr(args, "seed", 0)), port=port,
-                     weights=getattr(args, "weights", None))
+                     weights=getattr(args, "weights", None), secure=secure)
     swarm = LocalSwarm(spec)
     echo = None
     session = None
@@ -159,6 +164,8 @@ def measure_network(args: argparse.Namespace) -> dict[str, Any]:
         if failed:
             raise RuntimeError(f"peers {failed} did not start: "
                                f"{swarm.peers[failed[0]].stderr_tail()}")
+        if secure:
+            return _secure_run(swarm, spec, seconds, warm_frames)
         echo = Child("echo", [sys.executable, "-m", "peer.bench_net", "echo", "--connect",
                               spec.hub], None, swarm.log_dir, swarm.env)
         if echo.wait_event("start", 60) is None:
@@ -194,15 +201,28 @@ def measure_network(args: argparse.Namespace) -> dict[str, Any]:
             echo.stop()
         if session is not None:
             session.close()
+    return {"e2e_ms": _e2e(swarm, spec, seconds, warm_frames),
+            "zenoh_rtt_ms": _stats(rtts[warm_frames:], 1000.0)}
+
+
+def _e2e(swarm: Any, spec: Any, seconds: float, warm_frames: int) -> dict[str, Any]:
     lat = []
     for c in swarm.peers.values():
         for e in c.events:
             if (e.get("event") == "decision" and e.get("latency_ms") is not None
                     and int(e["frame"]) >= warm_frames):
                 lat.append(float(e["latency_ms"]))
-    return {"e2e_ms": {**_stats(lat), "robots": robots, "scenario": spec.scenario,
-                       "seconds": seconds},
-            "zenoh_rtt_ms": _stats(rtts[warm_frames:], 1000.0)}
+    return {**_stats(lat), "robots": spec.robots, "scenario": spec.scenario,
+            "seconds": seconds, "transport": spec.scheme}
+
+
+def _secure_run(swarm: Any, spec: Any, seconds: float, warm_frames: int) -> dict[str, Any]:
+    """The sim and the peers only (the caller's ``finally`` stops them)."""
+    swarm.start_sim()
+    swarm.wait_sim(seconds + 90)
+    time.sleep(0.3)  # the last frame's decisions
+    swarm.stop()
+    return {"e2e_ms": _e2e(swarm, spec, seconds, warm_frames)}
 
 
 def _await_pong(pongs: queue.SimpleQueue, seq: bytes, t_sent: float,
@@ -233,12 +253,47 @@ def _network_once(args: argparse.Namespace) -> dict[str, Any]:
     return _NET_CACHE[key]
 
 
+_TLS_CACHE: dict[int, dict[str, Any]] = {}
+
+
+def _tls_once(args: argparse.Namespace) -> dict[str, Any]:
+    """The same run over mutual TLS, in a throwaway fleet (deleted afterwards)."""
+    import shutil
+
+    from peer.fleet.runtime import throwaway_fleet
+
+    key = id(args)
+    if key not in _TLS_CACHE:
+        robots = int(getattr(args, "robots", 4) or 4)
+        root = throwaway_fleet([f"r{i + 1}" for i in range(robots)])
+        try:
+            _TLS_CACHE[key] = measure_network(args, secure=str(root))
+        finally:
+            shutil.rmtree(root, ignore_errors=True)
+    return _TLS_CACHE[key]
+
+
+def tls_overhead(args: argparse.Namespace) -> dict[str, Any]:
+    """Frame-to-decision latency over TLS divided by plain tcp, from the two runs."""
+    plain, tls = _network_once(args)["e2e_ms"], _tls_once(args)["e2e_ms"]
+    out: dict[str, Any] = {"tcp_ms": {k: plain[k] for k in ("p50", "p99", "n")},
+                           "tls_ms": {k: tls[k] for k in ("p50", "p99", "n")}}
+    for q in ("p50", "p99"):
+        out[f"ratio_{q}"] = (round(tls[q] / plain[q], 3) if tls[q] and plain[q] else None)
+    return out
+
+
 # For swarm_cli/cmd_bench.py: name -> fn(args) -> dict; e2e_ms and zenoh_rtt_ms share one run.
 MEASUREMENTS = {
     "codec_us": measure_codec,
     "e2e_ms": lambda args: _network_once(args)["e2e_ms"],
     "zenoh_rtt_ms": lambda args: _network_once(args)["zenoh_rtt_ms"],
+    "e2e_tls_ms": lambda args: _tls_once(args)["e2e_ms"],
+    "tls_overhead": tls_overhead,
 }
+# Run only with swarm bench --secure (each is a second network run).
+SECURE_ONLY = ("e2e_tls_ms", "tls_overhead")
+SECURE_DEFAULT = ("e2e_ms", "e2e_tls_ms", "tls_overhead")
 
 
 if __name__ == "__main__":

@@ -72,8 +72,10 @@ MEASUREMENTS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
 # The network part (codec_us, e2e_ms, zenoh_rtt_ms) lives in peer/bench_net.py.
 try:
     from peer.bench_net import MEASUREMENTS as _NETWORK_MEASUREMENTS
+    from peer.bench_net import SECURE_DEFAULT, SECURE_ONLY
 except ImportError:  # pragma: no cover - a build without the peer package
     _NETWORK_MEASUREMENTS = {}
+    SECURE_DEFAULT = SECURE_ONLY = ()
 MEASUREMENTS.update(_NETWORK_MEASUREMENTS)
 
 
@@ -88,13 +90,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--camera-frames", type=int, default=40,
                    help="camera_us: world frames rendered and detected (x --robots)")
+    p.add_argument("--secure", action="store_true",
+                   help="frame-to-decision latency over plain tcp and over mutual TLS with "
+                        f"access control in the same run ({', '.join(SECURE_DEFAULT)}; a "
+                        "throwaway fleet)")
     p.add_argument("--only", nargs="*", default=None, metavar="NAME",
                    help=f"run only these measurements ({', '.join(MEASUREMENTS)})")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    names = args.only or list(MEASUREMENTS)
+    if args.only:
+        names = list(args.only)
+    elif args.secure:
+        names = list(SECURE_DEFAULT)
+    else:
+        names = [n for n in MEASUREMENTS if n not in SECURE_ONLY]
     unknown = [n for n in names if n not in MEASUREMENTS]
     if unknown:
         print(f"unknown measurement(s): {', '.join(unknown)}", file=sys.stderr)
@@ -109,6 +120,12 @@ def run(args: argparse.Namespace) -> int:
             print(f"| {name} | {r['p50']:.0f} | {r['p99']:.0f} |")
         for stage, s in (r.get("stages", {}) if isinstance(r, dict) else {}).items():
             print(f"| {name}.{stage} | {s['p50']:.0f} | {s['p99']:.0f} |")
+    tls = results.get("tls_overhead")
+    if isinstance(tls, dict):
+        print(f"\nframe to decision, plain tcp p50 {tls['tcp_ms']['p50']} ms / p99 "
+              f"{tls['tcp_ms']['p99']} ms; mutual TLS p50 {tls['tls_ms']['p50']} ms / p99 "
+              f"{tls['tls_ms']['p99']} ms: ratio p50 {tls['ratio_p50']}, p99 "
+              f"{tls['ratio_p99']}")
     cam = results.get("camera_us")
     if isinstance(cam, dict) and "tick_budget_us" in cam:
         tick = cam["stages"][f"tick_{cam['robots']}_robots"]

@@ -26,6 +26,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     init.add_argument("--no-verify-name", action="store_true",
                       help="do not check the SANs of the peer dialled (robots on DHCP "
                            "addresses; the CA and the access control still apply)")
+    init.add_argument("--router", nargs="+", default=[], metavar="NAME",
+                      help="the router variant: site router members (DIR/NAME/zenoh.json5 for "
+                           "zenohd -c, mode router, listening on tls/0.0.0.0:7447)")
+    init.add_argument("--connect", nargs="+", default=[], metavar="ENDPOINT",
+                      help="the router variant: every other member is a Zenoh client of these "
+                           "routers (tls/HOST:7447) instead of a scouting peer")
+    init.add_argument("--install-dir", default=None, metavar="PATH",
+                      help="where DIR will be on the members' machines (e.g. "
+                           "/etc/swarm/fleet): the configs name the PEM files there")
     init.set_defaults(func=run_init)
     add = sub.add_parser("add", help="enrol one more robot; rewrites every member's config")
     add.add_argument("dir", type=Path, metavar="DIR")
@@ -65,8 +74,9 @@ def run_init(args: argparse.Namespace) -> int:
     try:
         spec = FleetSpec(fleet=args.fleet, ips=tuple(args.ip), dns=tuple(args.dns),
                          days=args.days, ca_days=args.ca_days,
-                         verify_name=not args.no_verify_name)
-        init_fleet(args.dir, list(args.robots), spec)
+                         verify_name=not args.no_verify_name, connect=tuple(args.connect),
+                         install_dir=args.install_dir)
+        init_fleet(args.dir, list(args.robots), spec, routers=list(args.router))
     except ValueError as exc:
         return _fail(exc)
     root = args.dir.resolve()

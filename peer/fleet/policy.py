@@ -7,7 +7,10 @@ The specification (issue #15, docs/security.md):
 * ``sim`` may put only under ``swarm/<fleet>/sim/**``;
 * ``watch`` may put nothing;
 * every member may subscribe (data and liveliness), query ``info``, and a robot may declare
-  and reply on its own ``info`` queryable only.
+  and reply on its own ``info`` queryable only;
+* a site router (the router variant, ``--router``) relays for everyone: it is trusted with the
+  whole fleet's traffic on its links, because it judged each sender on the sender's own link
+  with this same block before forwarding.
 
 Every rule is an *ingress* rule: in a peer mesh each member is its own gate and judges what
 arrives on a link by the certificate common name of that link. One egress rule lets members
@@ -21,13 +24,15 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-ROLES = ("robot", "sim", "watch")
+ROLES = ("robot", "sim", "watch", "router")
 # The fixed members besides the robots: the frame source and the read-only observer.
 SIM = "sim"
 WATCH = "watch"
 
 ALL_MESSAGES = ("put", "delete", "declare_subscriber", "query", "declare_queryable", "reply",
                 "liveliness_token", "declare_liveliness_subscriber", "liveliness_query")
+# What a router forwards: everything but deletes (no member deletes).
+RELAYED = tuple(m for m in ALL_MESSAGES if m != "delete")
 
 
 @dataclass(frozen=True)
@@ -44,9 +49,10 @@ def role_of(member_id: str) -> str:
     return member_id if member_id in (SIM, WATCH) else "robot"
 
 
-def members_of(robots: Iterable[str]) -> list[Member]:
-    """Every robot, then ``sim`` and ``watch``."""
-    return [Member(r, "robot") for r in robots] + [Member(SIM, "sim"), Member(WATCH, "watch")]
+def members_of(robots: Iterable[str], routers: Iterable[str] = ()) -> list[Member]:
+    """Every robot, then ``sim`` and ``watch``, then the site routers if any."""
+    return ([Member(r, "robot") for r in robots] + [Member(SIM, "sim"), Member(WATCH, "watch")]
+            + [Member(r, "router") for r in routers])
 
 
 def _rule(rid: str, messages: Iterable[str], keys: Iterable[str],
@@ -78,6 +84,8 @@ def access_control(fleet: str, members: Iterable[Member]) -> dict[str, Any]:
                          [f"{root}/robot/{m.id}/info"])]
         elif m.role == "sim":
             own = [_rule(f"put-{m.id}", ["put"], [f"{root}/sim/**"])]
+        elif m.role == "router":
+            own = [_rule(f"relay-{m.id}", RELAYED, [f"{root}/**"])]
         rules += own
         subjects.append({"id": f"cn-{m.id}", "cert_common_names": [m.id]})
         policies.append({"id": f"policy-{m.id}",

@@ -31,6 +31,7 @@ from peer.fleet.zconfig import TlsFiles, member_config, write_config
 log = logging.getLogger(__name__)
 
 MANIFEST = "fleet.json"
+ROUTER_LISTEN = "tls/0.0.0.0:7447"
 CA_CERT = "ca.pem"
 CA_KEY = "ca-key.pem"
 CERT = "cert.pem"
@@ -51,12 +52,22 @@ class FleetSpec:
     days: int = 365
     ca_days: int = 3650
     verify_name: bool = True
+    # The router variant: members are clients of these site routers (tls/HOST:PORT).
+    connect: tuple[str, ...] = ()
+    # Where the folder will be on the members' machines, if not here: the configs name the
+    # PEM files by absolute path there.
+    install_dir: str | None = None
 
     def __post_init__(self) -> None:
         if not valid_id(self.fleet):
             raise FleetError(f"fleet name {self.fleet!r}: expected [A-Za-z0-9_-]{{1,32}}")
         if self.days < 1 or self.ca_days < 1:
             raise FleetError("--days and --ca-days must be >= 1")
+        for ep in self.connect:
+            if not ep.startswith("tls/"):
+                raise FleetError(f"--connect {ep}: a secure fleet connects on tls/HOST:PORT")
+        if self.install_dir is not None and not Path(self.install_dir).is_absolute():
+            raise FleetError(f"--install-dir {self.install_dir}: must be an absolute path")
         try:
             certs.Sans(tuple(self.ips), tuple(self.dns))
         except ValueError as exc:
@@ -73,14 +84,19 @@ class FleetSpec:
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
         d["members"] = [asdict(m) for m in self.members]
-        d["ips"], d["dns"] = list(self.ips), list(self.dns)
+        d["ips"], d["dns"], d["connect"] = list(self.ips), list(self.dns), list(self.connect)
         return d
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> FleetSpec:
         return cls(fleet=d["fleet"], members=[Member(**m) for m in d["members"]],
                    ips=tuple(d["ips"]), dns=tuple(d["dns"]), days=int(d["days"]),
-                   ca_days=int(d["ca_days"]), verify_name=bool(d.get("verify_name", True)))
+                   ca_days=int(d["ca_days"]), verify_name=bool(d.get("verify_name", True)),
+                   connect=tuple(d.get("connect", ())), install_dir=d.get("install_dir"))
+
+    @property
+    def routers(self) -> list[str]:
+        return [m.id for m in self.members if m.role == "router"]
 
 
 def check_robot_ids(robots: list[str]) -> None:
@@ -130,11 +146,22 @@ def _enrol(root: Path, ca: certs.Issued, member: str, spec: FleetSpec) -> None:
 def write_configs(root: Path, spec: FleetSpec) -> list[Path]:
     """Every member's zenoh.json5 from the member list (the access control is the same)."""
     acl = access_control(spec.fleet, spec.members)
+    at = Path(spec.install_dir) if spec.install_dir else root
     out = []
     for m in spec.members:
         d = root / m.id
-        files = TlsFiles(root / CA_CERT, d / CERT, d / KEY)
-        conf = member_config(files, acl, verify_name=spec.verify_name)
+        files = TlsFiles(at / CA_CERT, at / m.id / CERT, at / m.id / KEY)
+        if m.role == "router":
+            # A site router: a fixed TLS port, no multicast (sites are joined by connect).
+            conf = member_config(files, acl, listen=(ROUTER_LISTEN,), multicast=False,
+                                 verify_name=spec.verify_name, mode="router")
+        elif spec.connect:
+            # Clients of the site routers: Zenoh 1.x routers broker clients, while peers south
+            # of a router are taken to be meshed among themselves and are not forwarded for.
+            conf = member_config(files, acl, listen=(), connect=spec.connect, multicast=False,
+                                 verify_name=spec.verify_name, mode="client")
+        else:
+            conf = member_config(files, acl, verify_name=spec.verify_name)
         header = (f"Zenoh config of fleet member {m.id} ({m.role}) of fleet {spec.fleet}, "
                   "written by `swarm fleet`.\nTLS links only, mutual TLS, access control with "
                   "default deny (docs/security.md).\nRewritten whenever a member is added or "
@@ -144,13 +171,16 @@ def write_configs(root: Path, spec: FleetSpec) -> list[Path]:
     return out
 
 
-def init_fleet(root: Path, robots: list[str], spec: FleetSpec) -> FleetSpec:
+def init_fleet(root: Path, robots: list[str], spec: FleetSpec,
+               routers: list[str] | None = None) -> FleetSpec:
     root = root.resolve()
     check_robot_ids(robots)
+    routers = list(routers or [])
+    check_robot_ids(robots + routers)
     if (root / CA_CERT).exists() or (root / MANIFEST).exists():
         raise FleetError(f"{root}: already holds a fleet; enrol with `swarm fleet add`")
     root.mkdir(parents=True, exist_ok=True)
-    spec.members = members_of(robots)
+    spec.members = members_of(robots, routers)
     ca = certs.make_ca(spec.fleet, spec.ca_days)
     certs.write_public(root / CA_CERT, certs.cert_pem(ca.cert))
     certs.write_private(root / CA_KEY, certs.key_pem(ca.key))
@@ -175,7 +205,7 @@ def add_robot(root: Path, robot: str, ips: tuple[str, ...] | None = None,
                     ca_days=spec.ca_days)
     _enrol(root, ca, robot, one)
     robots = [*spec.robots, robot]
-    spec.members = members_of(robots)
+    spec.members = members_of(robots, spec.routers)
     _save_spec(root, spec)
     write_configs(root, spec)
     return spec
@@ -189,7 +219,7 @@ def remove_robot(root: Path, robot: str) -> FleetSpec:
     if role_of(robot) != "robot" or robot not in spec.robots:
         raise FleetError(f"{root}: {robot} is not a robot of the fleet "
                          f"(robots: {', '.join(spec.robots)})")
-    spec.members = members_of([r for r in spec.robots if r != robot])
+    spec.members = members_of([r for r in spec.robots if r != robot], spec.routers)
     _save_spec(root, spec)
     write_configs(root, spec)
     shutil.rmtree(root / robot, ignore_errors=True)

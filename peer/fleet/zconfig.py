@@ -28,10 +28,10 @@ class TlsFiles:
 def member_config(files: TlsFiles, acl: dict[str, Any],
                   listen: tuple[str, ...] = DEFAULT_LISTEN,
                   connect: tuple[str, ...] = (), multicast: bool = True,
-                  verify_name: bool = True) -> dict[str, Any]:
-    ca, cert, key = (str(Path(p).resolve()) for p in (files.ca, files.cert, files.key))
+                  verify_name: bool = True, mode: str = "peer") -> dict[str, Any]:
+    ca, cert, key = (str(Path(p).absolute()) for p in (files.ca, files.cert, files.key))
     return {
-        "mode": "peer",
+        "mode": mode,
         "listen": {"endpoints": list(listen)},
         "connect": {"endpoints": list(connect)},
         "scouting": {

@@ -231,3 +231,49 @@ def test_zenoh_accepts_every_generated_config(fleet_dir: Path):
         assert json.loads(conf.get_json("access_control/default_permission")) == "deny"
         s = _session(fleet_dir, m, ["tls/127.0.0.1:0"], [])
         s.close()
+
+
+def test_the_router_variant_gates_at_the_router(tmp_path: Path):
+    """Members are clients of a site router: the router judges each sender by its
+    certificate, the members trust what it relays."""
+    import zenoh
+
+    from peer.fleet.store import FleetSpec, init_fleet
+    from tests.peer.procs import free_port
+
+    hub = f"tls/127.0.0.1:{free_port()}"
+    root = tmp_path / "routed"
+    init_fleet(root, ["r1", "r2", "r3"], FleetSpec(connect=(hub,)), routers=["site"])
+    zc = zenoh.Config.from_file(str(root / "r3" / "zenoh.json5"))
+    assert json.loads(zc.get_json("connect/endpoints")) == [hub]
+    assert json.loads(zc.get_json("mode")) == "client"
+    a = access_control("default", members_of(["r1"], ["site"]))
+    assert allowed(a, "site", "ingress", "put", f"{F}/robot/r1/vote/1")
+    assert allowed(a, "site", "ingress", "liveliness_token", f"{F}/alive/r1")
+    assert not allowed(a, "site", "ingress", "delete", f"{F}/robot/r1/vote/1")
+
+    got: list[str] = []
+    router = _session(root, "site", [hub], [])
+    sessions = [router]
+    try:
+        watch = _session(root, "watch", [], [hub])
+        r3 = _session(root, "r3", [], [hub])
+        sessions += [watch, r3]
+        watch.declare_subscriber(f"{F}/**", lambda s: got.append(str(s.key_expr)),
+                                 allowed_origin=zenoh.Locality.REMOTE)
+        q = r3.declare_queryable(f"{F}/robot/r3/info",
+                                 lambda q: q.reply(f"{F}/robot/r3/info", b"{}"))
+        assert _wait(lambda: (r3.put(f"{F}/robot/r3/vote/1", b"ok"),
+                              f"{F}/robot/r3/vote/1" in got)[1])
+        for _ in range(20):
+            r3.put(f"{F}/robot/r2/vote/1", b"forged")
+        r3.put(f"{F}/robot/r3/seen", b"last")
+        assert _wait(lambda: f"{F}/robot/r3/seen" in got)
+        assert f"{F}/robot/r2/vote/1" not in got
+        assert [str(x.ok.key_expr) for x in watch.get(f"{F}/robot/*/info", timeout=2.0)
+                if x.ok is not None] == [f"{F}/robot/r3/info"]
+        assert {str(z) for z in watch.info.routers_zid()} == {str(router.info.zid())}
+        q.undeclare()
+    finally:
+        for s in reversed(sessions):
+            s.close()
