@@ -7,6 +7,9 @@
 #
 #   deploy/lan-netns.sh up N [SECONDS [DROP]]   build the LAN, start one peer per namespace
 #                                               and the sim (SECONDS of simulation, default 60)
+#   deploy/lan-netns.sh up --secure N [...]     the same as a secure fleet: a fleet made in
+#                                               $SWARM_RUN/fleet (SANs: the LAN addresses),
+#                                               mutual TLS, access control, TLS multicast scouting
 #   deploy/lan-netns.sh status                  namespaces, processes, last mode changes
 #   deploy/lan-netns.sh down                    stop the processes, delete the namespaces
 #
@@ -14,6 +17,8 @@
 # other than the packaged one. Inside a namespace, a Zenoh tool
 # joins the LAN like a robot: ip netns exec swarm-sim .venv/bin/swarm watch --once
 #   --config deploy/zenoh/netns-lan.json5
+# (secure: ip netns exec swarm-sim .venv/bin/swarm watch --once --secure /tmp/swarm-netns/fleet
+#   --cfg 'scouting/multicast/interface:"swarm0"')
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -46,6 +51,8 @@ start_in() {  # start_in NAME ARGS...: run swarm ARGS inside swarm-NAME, log + p
 }
 
 up() {
+  local secure=""
+  if [ "${1:-}" = "--secure" ]; then secure=1; shift; fi
   local n="${1:-}" seconds="${2:-60}" drop="${3:-0.0}"
   [[ "$n" =~ ^[1-6]$ ]] || die "up N: N robots, 1..6"
   need_root
@@ -60,12 +67,22 @@ up() {
   ip -n "$LAN_NS" link set br0 up
   add_host sim 100
   for i in $(seq 1 "$n"); do add_host "r$i" "$i"; done
+  # Plain: the netns config. Secure: each member's own config, scouting on the LAN interface.
+  local -a zargs=(--config "$CONF")
+  if [ -n "$secure" ]; then
+    local -a ips=("$SUBNET.100") robots=()
+    for i in $(seq 1 "$n"); do ips+=("$SUBNET.$i"); robots+=("r$i"); done
+    rm -rf "$RUN/fleet"
+    "$SWARM" fleet init "$RUN/fleet" --robots "${robots[@]}" --ip "${ips[@]}" --dns localhost \
+      --days 2 > "$RUN/fleet.log"
+    zargs=(--secure "$RUN/fleet" --cfg 'scouting/multicast/interface:"swarm0"')
+  fi
   for i in $(seq 1 "$n"); do
-    start_in "r$i" peer --robot "r$i" --drop "$drop" --seed "$i" --log-json --config "$CONF" \
+    start_in "r$i" peer --robot "r$i" --drop "$drop" --seed "$i" --log-json "${zargs[@]}" \
       ${SWARM_WEIGHTS:+--weights "$SWARM_WEIGHTS"}
   done
-  start_in sim sim --robots "$n" --seconds "$seconds" --wait-robots "$n" --config "$CONF"
-  echo "up: $n robots on $SUBNET.0/24 (namespaces: $(tr '\n' ' ' < "$RUN/namespaces")); logs in $RUN"
+  start_in sim sim --robots "$n" --seconds "$seconds" --wait-robots "$n" "${zargs[@]}"
+  echo "up${secure:+ (secure fleet in $RUN/fleet)}: $n robots on $SUBNET.0/24 (namespaces: $(tr '\n' ' ' < "$RUN/namespaces")); logs in $RUN"
 }
 
 status() {
@@ -108,5 +125,5 @@ case "${1:-}" in
   up) shift; up "$@" ;;
   down) down ;;
   status) status ;;
-  *) sed -n '2,19p' "$0"; exit 2 ;;
+  *) sed -n '2,24p' "$0"; exit 2 ;;
 esac
