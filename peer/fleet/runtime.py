@@ -18,8 +18,8 @@ from peer.fleet.check import check_member
 from peer.fleet.policy import SIM, WATCH, members_in_policy
 from peer.fleet.store import CERT, MANIFEST, ZCONF, FleetError
 
-TLS_FILES = (("root_ca_certificate", None),
-             ("listen_certificate", "listen_private_key"),
+# The certificate and key pairs a member's TLS config names (both are the member's own).
+TLS_PAIRS = (("listen_certificate", "listen_private_key"),
              ("connect_certificate", "connect_private_key"))
 
 
@@ -103,7 +103,7 @@ def resolve_member(secure: str | Path, wanted: str | None, role: str) -> SecureM
     expected = wanted if wanted else (None if role == "robot" else role)
     ca = _tls_value(tls, "root_ca_certificate", config)
     ident = None
-    for cert_key, key_key in TLS_FILES[1:]:
+    for cert_key, key_key in TLS_PAIRS:
         checked = check_member(ca, _tls_value(tls, cert_key, config),
                                _tls_value(tls, key_key, config), members_in_policy(acl),
                                expected)
