@@ -100,7 +100,8 @@ class LinkWatch:
         if self.stop_ev.wait(self.after_s) or self._links() != 0:
             return
         self.warned = diagnose(self.name, self.connect, self.multicast)
-        log.error("%s", self.warned)
+        # Endpoints that do not answer are an error; scouting alone may just be the first up.
+        log.log(logging.ERROR if self.connect else logging.WARNING, "%s", self.warned)
         while not self.stop_ev.wait(1.0):
             n = self._links()
             if n > 0:

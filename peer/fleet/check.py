@@ -9,6 +9,8 @@ Zenoh would otherwise open the session and fail every handshake in silence.
 from __future__ import annotations
 
 import datetime as dt
+import logging
+import os
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +19,8 @@ from cryptography import x509
 
 from peer.fleet import certs
 from peer.fleet.store import FleetError
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -49,6 +53,10 @@ def _key(path: Path) -> object:
     from cryptography.hazmat.primitives import serialization
 
     data = _read(path, "private key")
+    mode = os.stat(path).st_mode & 0o777
+    if mode & 0o077:  # as ssh does: say so, the key may have been read by others already
+        log.warning("%s: private key is readable by others (mode %04o); chmod 600 it", path,
+                    mode)
     try:
         return serialization.load_pem_private_key(data, password=None)
     except (ValueError, TypeError) as exc:

@@ -148,3 +148,12 @@ def test_demo_checks_every_member_before_starting(fleet_dir, tmp_path):
     assert r.returncode == 2
     assert f"{fleet_dir / 'r4' / 'cert.pem'}: certificate file is missing" in r.stderr
     assert "starting" not in r.stdout
+
+
+def test_a_key_readable_by_others_is_warned_about(fleet_dir, caplog):
+    key = fleet_dir / "r3" / "key.pem"
+    key.chmod(0o644)
+    with caplog.at_level("WARNING", logger="peer.fleet.check"):
+        assert resolve_member(fleet_dir, "r3", "robot").id == "r3"
+    assert any(str(key) in r.getMessage() and "chmod 600" in r.getMessage()
+               for r in caplog.records)
