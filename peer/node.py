@@ -44,6 +44,7 @@ from peer import guard as G
 from peer.engine import Engine
 from peer.identity import ClashWatch, ask_info, parse_info_reply
 from peer.info import build_info
+from peer.linkwatch import LinkWatch
 
 log = logging.getLogger("peer.node")
 
@@ -135,6 +136,8 @@ class PeerNode:
 
         cfg, eng = self.cfg, self.engine
         session = self.session if self.session is not None else zenoh.open(self.zconf)
+        # A peer whose TLS handshakes all fail says so within 5 s (peer/linkwatch.py).
+        links = LinkWatch.for_config(session, self.zconf, cfg.robot).start()
         entities: list[Any] = []
         token = None
         try:
@@ -170,6 +173,7 @@ class PeerNode:
             self._loop(session, stop)
             return 0 if eng.events.failed is None else self._output_failed()
         finally:
+            links.stop()
             eng.events.defer = False
             eng.events.flush()
             try:

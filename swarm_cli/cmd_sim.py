@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 
+from peer.fleet.runtime import add_secure_arg
 from peer.zenoh_args import add_zenoh_args
 from swarm_cli.camera_args import add_camera_args, camera_options
 from swarm_cli.errors import usage_error
@@ -39,15 +40,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="with --save-images: every N-th frame only (default 10: 1 per second)")
     p.add_argument("--save-max", type=int, default=1000, metavar="N",
                    help="with --save-images: at most N images in all (default 1000)")
+    add_secure_arg(p, "the member sim")
     add_zenoh_args(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from peer.fleet.runtime import apply_secure
+    from peer.linkwatch import LinkWatch
     from peer.zenoh_args import open_session, zenoh_config
     from sim_bridge.bridge import BridgeConfig, run_bridge
 
     try:
+        apply_secure(args, "sim")
         cam = camera_options(args)
         cfg = BridgeConfig(fleet=args.fleet, scenario=args.scenario, robots=args.robots,
                            humans=args.humans, seconds=args.seconds, seed=args.seed,
@@ -64,9 +69,12 @@ def run(args: argparse.Namespace) -> int:
         return usage_error("sim", str(exc))
     stop = stop_on_signals()
     with session:
+        links = LinkWatch.for_config(session, zconf, "sim").start()
         try:
             n = run_bridge(session, cfg, stop)
         except ValueError as exc:
             return usage_error("sim", str(exc))
+        finally:
+            links.stop()
     log.info("sim: published %d frames", n)
     return 0
