@@ -46,6 +46,8 @@ from swarm.tracking.tracker import GATE_CHI2, Track, mahalanobis2
 log = logging.getLogger(__name__)
 
 MAX_FLEET_ID = 2**31 - 1
+# Reports waiting for the next own frame: a few seconds of a large fleet's.
+MAX_PENDING = 4096
 _FORBIDDEN = 1e6
 
 
@@ -114,11 +116,10 @@ class _Entry:
     # otherwise catch the next track near where it was last seen).
     alias: int | None = None
 
-    def latest(self, exclude: str | None = None) -> TrackReport | None:
+    def latest(self) -> TrackReport | None:
+        """The freshest report (the most precise of a frame)."""
         best = None
-        for r, rep in self.reports.items():
-            if r == exclude:
-                continue
+        for rep in self.reports.values():
             if best is None or (rep.frame, -rep.std_m) > (best.frame, -best.std_m):
                 best = rep
         return best
@@ -162,6 +163,10 @@ class FleetIds:
     def receive(self, reports: Iterable[TrackReport]) -> None:
         """Other robots' reports; used from the first own frame after theirs."""
         self._pending.extend(r for r in reports if r.robot != self.robot)
+        # A robot whose own frames stopped (camera gone) still hears the others: keep the
+        # newest reports only, or the buffer would grow for as long as it runs.
+        if len(self._pending) > MAX_PENDING:
+            del self._pending[:len(self._pending) - MAX_PENDING]
 
     def _apply_pending(self, frame: int) -> None:
         keep = []
@@ -185,7 +190,7 @@ class FleetIds:
     def _forget(self, frame: int) -> None:
         horizon = round(self.cfg.memory_s / self.cfg.dt_s)
         for h in [h for h, e in self.entries.items()
-                  if max(r.frame for r in e.reports.values()) < frame - horizon]:
+                  if max((r.frame for r in e.reports.values()), default=frame) < frame - horizon]:
             del self.entries[h]
 
     # -- ids out -----------------------------------------------------------------------------

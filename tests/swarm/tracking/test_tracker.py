@@ -133,3 +133,13 @@ def test_identity_keys_the_frame_by_fleet_ids():
         np.testing.assert_array_equal(idf.obs.keypoints[h], kp[int(obs.tracks[row])])
     assert [r.human for r in idf.reports] == sorted(idf.rows)
     assert len(measure_persons(obs)) == 2 and sorted(truth) == [1, 2]
+
+
+def test_reports_waiting_for_an_own_frame_are_bounded():
+    from swarm.tracking.fleet import MAX_PENDING
+
+    f = FleetIds("r1")
+    for k in range(MAX_PENDING + 500):
+        f.receive([_report("r2", k, 777, 3.0, 3.0)])
+    assert len(f._pending) == MAX_PENDING
+    assert f._pending[-1].frame == MAX_PENDING + 499  # the newest kept
