@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import random
 
-from codec import SeenMsg, encode, seen_key
+from codec import encode, seen_key
 from peer import guard as G
 
+from .fakes import seen_msg
 from .test_engine import emb, make, own, vote
 
 
 def seen(eng, robot, frame, humans):
-    msg = SeenMsg(robot=robot, frame=frame, ts=1.0, humans=sorted(humans))
-    eng.on_sample(seen_key("default", robot), encode(msg))
+    eng.on_sample(seen_key("default", robot), encode(seen_msg(robot, frame, humans)))
 
 
 def test_flood_of_random_humans_is_shed_and_never_reaches_the_model():

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from codec import decision_key, decode_decision, decode_vote, vote_key
+from codec import decode_decision, decode_vote
 
 from .fakes import frame_msg as synth_frame
 from .procs import (
@@ -86,7 +86,8 @@ def test_a_peer_frozen_for_10_s_publishes_nothing_stale_after_it_resumes(bank_pa
         peer.wait_for(lambda evs: any(e.get("event") == "peers" and "r2" in e["alive"]
                                       for e in evs), 30)
         subs = [session.declare_subscriber(k, on_out)
-                for k in (vote_key("default", "r1", 1), decision_key("default", "r1", 1))]
+                # any worker: the peer names the frames' person with its own fleet id
+                for k in ("swarm/default/robot/r1/vote/*", "swarm/default/robot/r1/decision/*")]
         frames = [{"r1": synth_frame("r1", i, [1])} for i in range(400)]
         pub = FramePublisher(session, frames, on_frame=lambda i: published.append(
             (time.time(), i))).start()

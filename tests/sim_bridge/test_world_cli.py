@@ -35,7 +35,7 @@ def test_defaults_and_flags():
     sim = world_options(_parse(["sim"]))
     assert sim == WorldOptions("anonymous", 0.10, 2.0, False)
     demo = world_options(_parse(["demo"]))
-    assert demo.ids == "oracle"  # until the peers associate workers themselves
+    assert demo == sim  # the peers track and name the workers themselves
     ds = world_options(_parse(["dataset", "--ids", "oracle", "--pose-noise", "0,0",
                                "--same-clothes"]))
     assert ds == WorldOptions("oracle", 0.0, 0.0, True)
@@ -48,7 +48,12 @@ def test_demo_passes_the_world_options_to_the_sim():
 
     args = _parse(["demo", "--robots", "2", "--ids", "anonymous", "--pose-noise", "0.25,1.5",
                    "--same-clothes"])
-    sim = LocalSwarm(swarm_spec(args, camera_options(args), None)).sim_argv()
+    spec = swarm_spec(args, camera_options(args), None)
+    assert spec.peer_args[spec.peer_args.index("--identity") + 1] == "track"
+    oracle = _parse(["demo", "--ids", "oracle"])
+    o_spec = swarm_spec(oracle, camera_options(oracle), None)
+    assert o_spec.peer_args[o_spec.peer_args.index("--identity") + 1] == "frame"
+    sim = LocalSwarm(spec).sim_argv()
     again = _parse(sim[sim.index("sim"):])
     assert world_options(again) == WorldOptions("anonymous", 0.25, 1.5, True)
 
