@@ -12,10 +12,9 @@ from codec import decode_frame, encode
 from peer.frames import observation_from_msg
 from peer.worker_ids import WorkerIds
 from sim_bridge.bridge import frame_msg
-from swarm.consensus import consensus
 
 from .procs import FramePublisher
-from .test_processes import ROBOTS, Swarm, start_swarm
+from .test_processes import ROBOTS, Swarm, reference_round, start_swarm
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -54,7 +53,7 @@ def _reference(bank: str, frames: list[dict]) -> dict:
 
     rps = {r: RuntimePerception(r, bank) for r in ROBOTS}
     ids = {r: WorkerIds(r, "track") for r in ROBOTS}
-    out = {}
+    out: dict = {}
     for f, fr in enumerate(frames):
         obs, seen = {}, []
         for r in ROBOTS:
@@ -67,24 +66,7 @@ def _reference(bank: str, frames: list[dict]) -> dict:
             for m in seen:
                 if m.robot != r:
                     ids[r].receive(m)
-        embs = {r: rps[r].embed(obs[r]) for r in ROBOTS}
-        humans = sorted(set().union(*[set(e) for e in embs.values()]))
-        votes = {}
-        for r in ROBOTS:
-            for h in humans:
-                others = {j: embs[j][h].emb for j in ROBOTS if j != r and h in embs[j]}
-                v = rps[r].decide(f, h, others)
-                if v is not None:
-                    votes[r, h] = v
-        for r in ROBOTS:
-            for h in humans:
-                ballots = [votes[j, h] for j in ROBOTS if (j, h) in votes]
-                if ballots:
-                    own_v = votes.get((r, h))
-                    out[r, f, h] = {"pred": consensus(ballots).pred,
-                                    "vote": None if own_v is None else own_v.pred,
-                                    "mode": None if own_v is None else own_v.mode,
-                                    "n": len(ballots)}
+        reference_round(rps, obs, f, out)
     return out
 
 

@@ -142,33 +142,40 @@ def _world_frames(n: int, seed: int = 1, scenario: int = 3) -> list[dict]:
     return out
 
 
+def reference_round(rps: dict, obs: dict, f: int, out: dict) -> None:
+    """One frame of the in-process evaluation: every robot embeds, votes on every human anyone
+    embedded with every peer embedding delivered, and holds the consensus of all votes; into
+    ``out[robot, frame, human]``."""
+    embs = {r: rps[r].embed(obs[r]) for r in ROBOTS}
+    humans = sorted(set().union(*[set(e) for e in embs.values()]))
+    votes = {}
+    for r in ROBOTS:
+        for h in humans:
+            others = {j: embs[j][h].emb for j in ROBOTS if j != r and h in embs[j]}
+            v = rps[r].decide(f, h, others)
+            if v is not None:
+                votes[r, h] = v
+    for r in ROBOTS:
+        for h in humans:
+            ballots = [votes[j, h] for j in ROBOTS if (j, h) in votes]
+            if ballots:
+                own = votes.get((r, h))
+                out[r, f, h] = {"pred": consensus(ballots).pred,
+                                "vote": None if own is None else own.pred,
+                                "mode": None if own is None else own.mode,
+                                "conf": None if own is None else own.conf,
+                                "n": len(ballots)}
+
+
 def _reference(bank: str, frames: list[dict]) -> dict:
     """The in-process evaluation: the RobotPerception loop with every message delivered."""
     from peer.perception import RuntimePerception
 
     rps = {r: RuntimePerception(r, bank) for r in ROBOTS}
-    out = {}
+    out: dict = {}
     for f, fr in enumerate(frames):
         obs = {r: observation_from_msg(decode_frame(encode(fr[r]))) for r in ROBOTS}
-        embs = {r: rps[r].embed(obs[r]) for r in ROBOTS}
-        humans = sorted(set().union(*[set(e) for e in embs.values()]))
-        votes = {}
-        for r in ROBOTS:
-            for h in humans:
-                others = {j: embs[j][h].emb for j in ROBOTS if j != r and h in embs[j]}
-                v = rps[r].decide(f, h, others)
-                if v is not None:
-                    votes[r, h] = v
-        for r in ROBOTS:
-            for h in humans:
-                ballots = [votes[j, h] for j in ROBOTS if (j, h) in votes]
-                if ballots:
-                    own = votes.get((r, h))
-                    out[r, f, h] = {"pred": consensus(ballots).pred,
-                                    "vote": None if own is None else own.pred,
-                                    "mode": None if own is None else own.mode,
-                                    "conf": None if own is None else own.conf,
-                                    "n": len(ballots)}
+        reference_round(rps, obs, f, out)
     return out
 
 
