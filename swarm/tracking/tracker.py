@@ -34,8 +34,8 @@ from swarm.tracking.measure import PersonMeasurement
 
 # Gate on the squared Mahalanobis distance (2 degrees of freedom). A Gaussian's 99.9 % would be
 # 13.8, but floor placement has heavy tails (a worker's feet hidden behind a bench put the box
-# bottom, and so the range, metres off): 30 kept IDF1 0.99 where 13.8 gave 0.90 on the held-
-# out recordings of docs/association.md.
+# bottom, and so the range, metres off): 30 kept IDF1 0.99 where 13.8 gave 0.90 on the
+# development recordings of docs/association.md.
 GATE_CHI2 = 30.0
 # Cost of a forbidden pair in the assignment matrix (never chosen while any finite one fits).
 _FORBIDDEN = 1e6
