@@ -55,6 +55,8 @@ def build_info(engine: Any, zid: str | None = None, queries: int = 0,
         "deadline_ms": cfg.deadline_ms,
         "vote_deadline_ms": cfg.vote_deadline_ms,
         "late_frames": cfg.late_frames,
+        # Who is who: this robot's tracks and what its fleet-id rules did (docs/association.md).
+        "workers": engine.identity.stats(),
         "uptime_s": round(engine.clock() - engine.started, 3),
         "queries": queries,
     }

@@ -77,6 +77,16 @@ class WorkerIds:
         if self.ident is not None:
             self.ident.reset()
 
+    def stats(self) -> dict[str, object]:
+        """For ``info``: the mode, live tracks and what the fleet-id rules have done so far."""
+        if self.ident is None:
+            return {"identity": self.mode}
+        f = self.ident.fleet
+        return {"identity": self.mode, "tracks": len(self.ident.tracker.tracks),
+                "held": sorted(f.held.values()), "known_ids": len(f.entries),
+                "minted": f.minted, "adopted": f.adopted, "merged": f.merged,
+                "released": f.released, "ambiguous": f.ambiguous}
+
     def receive(self, msg: SeenMsg) -> None:
         if self.ident is not None:
             self.ident.receive(reports_of(msg))

@@ -59,3 +59,20 @@ def test_seen_round_trips_to_track_reports():
 def test_unknown_identity_mode_is_refused():
     with pytest.raises(ValueError, match="identity"):
         WorkerIds("r1", "oracle")
+
+
+def test_stats_count_what_the_rules_did():
+    w = World(scenario=1, num_robots=2, num_humans=2, ids="anonymous")
+    wf = w.reset(seed=5)
+    ids = {r: WorkerIds(r) for r in w.robot_ids}
+    for _ in range(20):
+        seen = [ids[o.robot].own_frame(o, 1.0).seen for o in wf.observations]
+        for r in ids:
+            for m in seen:
+                if m.robot != r:
+                    ids[r].receive(m)
+        wf = w.step()
+    st = ids["r1"].stats()
+    assert st["identity"] == "track" and st["minted"] + st["adopted"] >= 1
+    assert len(st["held"]) <= st["tracks"] and st["known_ids"] >= len(st["held"])
+    assert WorkerIds("r1", "frame").stats() == {"identity": "frame"}
