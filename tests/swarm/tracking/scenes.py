@@ -123,9 +123,12 @@ class SceneRun:
 
 
 def run_scene(robots: list[Robot], workers: list[Worker], frames: int, seed: int = 0,
-              alive: Callable[[str, int], bool] = lambda r, k: True) -> SceneRun:
-    """Every robot identifies its frames; reports reach the others for their next frame."""
+              alive: Callable[[str, int], bool] = lambda r, k: True,
+              drop: float = 0.0) -> SceneRun:
+    """Every robot identifies its frames; reports reach the others for their next frame, each
+    robot's reports of a frame lost for each receiver with probability ``drop``."""
     rng = np.random.default_rng(seed)
+    loss = np.random.default_rng(seed + 1)
     ident = {r.id: RobotIdentity(r.id) for r in robots}
     names: dict[str, list[dict[int, int]]] = {r.id: [] for r in robots}
     for k in range(frames):
@@ -141,7 +144,9 @@ def run_scene(robots: list[Robot], workers: list[Worker], frames: int, seed: int
             reports.extend(idf.reports)
         for r in robots:
             if alive(r.id, k):
-                ident[r.id].receive(reports)
+                senders = {rep.robot for rep in reports}
+                lost = {j for j in senders if loss.random() < drop}
+                ident[r.id].receive([rep for rep in reports if rep.robot not in lost])
     return SceneRun(names)
 
 

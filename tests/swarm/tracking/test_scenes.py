@@ -17,8 +17,8 @@ ROBOTS = [
 ]
 
 
-def one_id_each(run, workers) -> None:
-    ids = {w.id: run.ids_of(w.id) for w in workers}
+def one_id_each(run, workers, settle: int = 5) -> None:
+    ids = {w.id: run.ids_of(w.id, settle=settle) for w in workers}
     for w, hs in ids.items():
         assert len(hs) == 1, f"worker {w} went by {sorted(hs)}"
     flat = [next(iter(hs)) for hs in ids.values()]
@@ -107,3 +107,16 @@ def test_two_robots_minting_at_once_converge_on_one_id():
     # within merge_frames + 1 frames, then for good
     assert all(len(set(f[1] for f in (run.names["r1"][k], run.names["r2"][k]))) == 1
                for k in range(5, 60))
+
+
+def test_the_robots_agree_with_30_percent_of_the_reports_lost():
+    # Each robot's seen of each frame is lost for each other robot with p = 0.3: names are
+    # kept from frame to frame and the merges of the first frames land later (a lost report
+    # restarts a merge's count), within a second; nobody diverges for good.
+    a = Worker(1, line((3.0, 3.0), (9.0, 9.0), 60), RED)
+    b = Worker(2, line((3.0, 9.0), (9.0, 3.0), 60), BLUE)
+    c = Worker(3, line((10.0, 2.0), (6.0, 9.0), 60, start=20), GREEN)
+    run = run_scene(ROBOTS, [a, b, c], 90, seed=8, drop=0.3)
+    one_id_each(run, [a, b, c], settle=10)
+    assert run.agreement(settle=10) == 1.0
+    assert run.agreement() >= 0.98
