@@ -60,14 +60,17 @@ class RuntimePerception:
 
     def __init__(self, robot: str, weights: str | None = None, torch_threads: int = 1,
                  detector: str = "geometric") -> None:
-        import torch
-
-        from swarm.bundle import BANK_VERSION, ModelBank, detector_weights_path
+        from swarm.bank_arrays import (
+            BANK_VERSION,
+            arrays_path,
+            detector_weights_path,
+            load_runtime_bank,
+        )
         from swarm.runtime import RobotPerception
 
-        torch.set_num_threads(max(1, int(torch_threads)))
         # An explicit bank wins; else the bank trained for the detector that feeds this robot
         # (swarm/weights/<detector>.pt), falling back to default.pt (geometric detections).
+        # Of a packaged bank the peer reads the .npz arrays beside the .pt: no torch.
         own = True
         if weights:
             path = Path(weights)
@@ -77,7 +80,13 @@ class RuntimePerception:
                 log.warning("%s: no bank trained for the %s detector at %s; using %s "
                             "(trained on geometric detections)", robot, detector,
                             path.with_name(f"{detector}.pt"), path.name)
-        self.bank = ModelBank.load(path)
+            if arrays_path(path).is_file():
+                path = arrays_path(path)
+        self.bank = load_runtime_bank(path)
+        if path.suffix != ".npz":  # torch came with the .pt: keep it to the threads asked
+            import torch
+
+            torch.set_num_threads(max(1, int(torch_threads)))
         self.rp = RobotPerception(self.bank, robot)
         digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
         meta = self.bank.meta if isinstance(self.bank.meta, dict) else {}

@@ -3,7 +3,8 @@
 A bank holds the GCN and its per-frame head, the ego-GRU, one collective-GRU per robot count
 n = 2..n_max, the 1D-CNN baseline and the constant-velocity baseline's settings. On disk it is
 one ``torch.save`` of plain containers (dicts, lists, str, numbers, tensors) only, so loading
-uses ``torch.load(weights_only=True)`` and never runs pickled code.
+uses ``torch.load(weights_only=True)`` and never runs pickled code. A robot peer reads the same
+weights as NumPy arrays from the ``.npz`` beside it (:mod:`swarm.bank_arrays`), without torch.
 """
 
 from __future__ import annotations
@@ -12,25 +13,29 @@ import logging
 import pickle
 import warnings
 from dataclasses import asdict
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from torch import nn
 
+from swarm.bank_arrays import (  # noqa: F401  (re-exported: their historical home)
+    BANK_FORMAT,
+    BANK_VERSION,
+    DEFAULT_WEIGHTS,
+    ArrayBank,
+    BankError,
+    default_weights_path,
+    detector_weights_path,
+)
 from swarm.baselines.cnn1d import CNN1DGRU
 from swarm.baselines.cvm import CVMConfig
 from swarm.config import BankConfig
-from swarm.errors import InputError
 from swarm.nn.gcn import GCN, GNNHead
 from swarm.nn.temporal import CollectiveGRU, EgoGRU
 
 log = logging.getLogger(__name__)
-
-BANK_FORMAT = 1
-BANK_VERSION = "swarm-bank/1"
-DEFAULT_WEIGHTS = "default.pt"
 
 
 class ModelBank(nn.Module):
@@ -62,6 +67,15 @@ class ModelBank(nn.Module):
 
     def num_parameters(self) -> int:
         return sum(p.numel() for p in self.parameters())
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The weights as float32 NumPy arrays, keyed as ``state_dict`` (what the runtime reads)."""
+        return {k: np.ascontiguousarray(v.detach().cpu().numpy(), dtype=np.float32)
+                for k, v in self.state_dict().items()}
+
+    def to_arrays(self) -> ArrayBank:
+        """The torch-free form a robot peer loads (:mod:`swarm.bank_arrays`)."""
+        return ArrayBank.from_state(self.to_state())
 
     def to_state(self) -> dict[str, Any]:
         """Plain-container form: what :meth:`save` writes."""
@@ -120,20 +134,3 @@ class ModelBank(nn.Module):
         except Exception as exc:  # missing keys, wrong shapes: a dict that is no bank
             raise BankError(f"{path}: not a usable model bank ({type(exc).__name__}: "
                             f"{str(exc).splitlines()[0][:200] if str(exc) else ''})") from exc
-
-
-class BankError(InputError):
-    """A weights file that cannot be used as a model bank (the message names the file)."""
-
-
-def default_weights_path() -> Path:
-    return Path(str(resources.files("swarm") / "weights" / DEFAULT_WEIGHTS))
-
-
-def detector_weights_path(detector: str) -> tuple[Path, bool]:
-    """The bank for a detector's output: ``swarm/weights/<detector>.pt`` when one was trained
-    for it, else the default bank. Returns (path, True when it is the detector's own)."""
-    if not detector or not detector.isidentifier():
-        raise ValueError(f"detector name {detector!r} is not a plain identifier")
-    own = default_weights_path().with_name(f"{detector}.pt")
-    return (own, True) if own.exists() else (default_weights_path(), False)

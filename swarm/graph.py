@@ -20,15 +20,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
 
 from swarm.classes import NUM_CLASSES, ObjectClass
 from swarm.features import NodeFeatureExtractor, get_extractor
 from swarm.geometry import floor_from_boxes
 from swarm.nn.adjacency import normalized_adjacency
 from swarm.observation import FrameObservation
+
+if TYPE_CHECKING:  # batches are for training and offline evaluation; a peer never imports torch
+    import torch
 
 # Length scale of the edge weight exp(-d / lambda): objects within a station's footprint
 # (1-3 m) weigh ~0.4-0.7, objects across the hall (> 10 m) almost nothing.
@@ -134,6 +137,8 @@ def collate(graphs: Sequence[Graph]) -> GraphBatch:
     ew = np.concatenate([g.edge_weight for g in graphs]).astype(np.float32)
     center = ptr[:-1] + np.array([g.center for g in graphs], dtype=np.int64)
     n = int(ptr[-1])
+    import torch
+
     adj = normalized_adjacency(torch.from_numpy(ei), torch.from_numpy(ew), n)
     return GraphBatch(torch.from_numpy(x), adj, torch.from_numpy(center), torch.from_numpy(ptr))
 
@@ -199,6 +204,8 @@ class PackedGraphs:
         centre_of = np.repeat(new_ptr[:-1], sizes)[leaf]
         ei = np.stack([np.concatenate([centre_of, leaf]), np.concatenate([leaf, centre_of])])
         ew = np.concatenate([w[leaf], w[leaf]]).astype(np.float32)
+        import torch
+
         adj = normalized_adjacency(torch.from_numpy(ei), torch.from_numpy(ew), n)
         return GraphBatch(torch.from_numpy(np.ascontiguousarray(x)), adj,
                           torch.from_numpy(new_ptr[:-1].copy()), torch.from_numpy(new_ptr))

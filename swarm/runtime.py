@@ -22,15 +22,19 @@ from __future__ import annotations
 import logging
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from swarm.bundle import ModelBank
 from swarm.features import get_extractor
 from swarm.graph import build_graphs
 from swarm.keypoints import KEYPOINT_DIM, observation_keypoints
-from swarm.nn.numpy_forward import NumpyGCN, NumpyWindowGRU, softmax
+from swarm.nn.numpy_forward import NumpyGCN, NumpyWindowGRU, softmax, sub_arrays
 from swarm.observation import FrameObservation
+
+if TYPE_CHECKING:  # either bank: the torch one (training, evaluation) or its arrays (a peer)
+    from swarm.bank_arrays import ArrayBank
+    from swarm.bundle import ModelBank
 
 log = logging.getLogger(__name__)
 
@@ -93,8 +97,10 @@ def mode_name(n_robots: int, n_max: int) -> str:
 class RobotPerception:
     """Online perception of one robot (see the module docstring)."""
 
-    def __init__(self, bank: ModelBank, robot: str) -> None:
-        self.bank = bank.eval()
+    def __init__(self, bank: ModelBank | ArrayBank, robot: str) -> None:
+        if hasattr(bank, "eval"):
+            bank.eval()  # a torch bank: callers that run it beside us expect eval mode
+        self.bank = bank
         self.robot = robot
         self.config = bank.config
         self.window = bank.config.window
@@ -102,10 +108,12 @@ class RobotPerception:
         self._history: dict[int, dict[int, _Slot]] = {}
         # The GCN's and the GRUs' forward in NumPy (swarm.nn.numpy_forward: cheaper than torch
         # calls on one frame's graphs and one window), weights copied from the bank here;
-        # the GRUs keyed by robot count, 1 for the ego model.
-        self._gcn_np = NumpyGCN(self.bank.gcn, self.bank.gnn_head)
-        self._gru_np = {1: NumpyWindowGRU(self.bank.ego)}
-        self._gru_np.update({n: NumpyWindowGRU(self.bank.collective_for(n))
+        # the GRUs keyed by robot count, 1 for the ego model. Both banks give their weights as
+        # arrays keyed as the torch state_dict.
+        w, hf = bank.arrays(), self.config.horizon_frames
+        self._gcn_np = NumpyGCN.from_arrays(sub_arrays(w, "gcn."), sub_arrays(w, "gnn_head."))
+        self._gru_np = {1: NumpyWindowGRU.from_arrays(sub_arrays(w, "ego."), hf)}
+        self._gru_np.update({n: NumpyWindowGRU.from_arrays(sub_arrays(w, f"collective.{n}."), hf)
                              for n in self.config.robot_counts})
         self._latest = -1
 

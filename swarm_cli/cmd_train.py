@@ -102,6 +102,7 @@ def load_roots(roots: list[Path]) -> dict[str, list[Any]]:
 def run(args: argparse.Namespace) -> int:
     import torch
 
+    from swarm.bank_arrays import arrays_path
     from swarm.bundle import BANK_VERSION
     from swarm.config import BankConfig
     from swarm.evaluate import evaluate
@@ -152,7 +153,10 @@ def run(args: argparse.Namespace) -> int:
     bank.meta["test_metrics"] = metrics
     bank.meta["total_s"] = round(time.perf_counter() - t0, 1)
     bank.save(args.out)
-    print(f"trained in {bank.meta['total_s']:.0f} s -> {args.out}")
+    # The arrays a peer loads without torch, beside the .pt (swarm/bank_arrays.py).
+    arrays = arrays_path(Path(args.out))
+    bank.to_arrays().save(arrays)
+    print(f"trained in {bank.meta['total_s']:.0f} s -> {args.out} (+ {arrays.name})")
     for name, m in metrics.items():
         print(f"{name}: " + ", ".join(f"{k} {v:.3f}" for k, v in m.items()
                                        if isinstance(v, float)))

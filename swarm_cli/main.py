@@ -28,6 +28,7 @@ SUBCOMMANDS: dict[str, str] = {
     "watch": "swarm_cli.cmd_watch",
     "plot": "swarm_cli.cmd_plot",
     "fleet": "swarm_cli.cmd_fleet",
+    "bank": "swarm_cli.cmd_bank",
 }
 
 

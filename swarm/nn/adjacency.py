@@ -13,13 +13,19 @@ as a sparse COO tensor of shape (N, N): entry
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
+
+if TYPE_CHECKING:  # torch only for training and offline evaluation; the peer runs without it
+    import torch
 
 
 def normalized_adjacency(edge_index: torch.Tensor, edge_weight: torch.Tensor | None,
                          num_nodes: int) -> torch.Tensor:
     """Sparse (num_nodes, num_nodes) :math:`\\hat{A}`; ``edge_weight`` None means all ones."""
+    import torch
+
     edge_index = edge_index.to(torch.long)
     if edge_weight is None:
         edge_weight = torch.ones(edge_index.shape[1], dtype=torch.float32)
@@ -37,6 +43,8 @@ def normalized_adjacency(edge_index: torch.Tensor, edge_weight: torch.Tensor | N
 
 def dense_normalized_adjacency(adj: torch.Tensor) -> torch.Tensor:
     """Dense twin of :func:`normalized_adjacency` for a dense (N, N) weighted A (tests, docs)."""
+    import torch
+
     a = adj.to(torch.float32) + torch.eye(adj.shape[0])
     inv_sqrt = a.sum(dim=1).rsqrt()
     return inv_sqrt[:, None] * a * inv_sqrt[None, :]

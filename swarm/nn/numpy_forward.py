@@ -30,17 +30,35 @@ save on these sizes and spin against the other robots' processes.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 from scipy.special import expit
 
 from swarm.graph import Graph
 from swarm.nn.adjacency import normalized_adjacency_numpy
-from swarm.nn.gcn import GCN, GNNHead
-from swarm.nn.temporal import WindowGRU
+
+if TYPE_CHECKING:  # the torch modules are one source of weights; a peer's arrays are the other
+    from swarm.nn.gcn import GCN, GNNHead
+    from swarm.nn.temporal import WindowGRU
 
 
-def _arr(t) -> np.ndarray:
-    return np.ascontiguousarray(t.detach().cpu().numpy(), dtype=np.float32)
+def _arr(t: Any) -> np.ndarray:
+    """float32 C-contiguous copy of a tensor (torch) or an array (a bank read without torch)."""
+    if hasattr(t, "detach"):
+        t = t.detach().cpu().numpy()
+    return np.ascontiguousarray(t, dtype=np.float32)
+
+
+def module_arrays(module: Any) -> dict[str, np.ndarray]:
+    """A torch module's ``state_dict`` as NumPy arrays (the keys the ``from_arrays`` read)."""
+    return {k: _arr(v) for k, v in module.state_dict().items()}
+
+
+def sub_arrays(state: Mapping[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:
+    """The entries of ``state`` under ``prefix`` (e.g. "collective.3."), prefix removed."""
+    return {k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)}
 
 
 class NumpyGCN:
@@ -48,11 +66,22 @@ class NumpyGCN:
     GNN logits (G, 4))."""
 
     def __init__(self, gcn: GCN, head: GNNHead) -> None:
-        self.w1, self.w2 = _arr(gcn.conv1.weight), _arr(gcn.conv2.weight)
-        self.b1 = None if gcn.conv1.bias is None else _arr(gcn.conv1.bias)
-        self.b2 = None if gcn.conv2.bias is None else _arr(gcn.conv2.bias)
-        self.w_head = _arr(head.linear.weight).T.copy()
-        self.b_head = _arr(head.linear.bias)
+        self._set(module_arrays(gcn), module_arrays(head))
+
+    @classmethod
+    def from_arrays(cls, gcn: Mapping[str, np.ndarray],
+                    head: Mapping[str, np.ndarray]) -> NumpyGCN:
+        """From the GCN's and the head's state (``conv1.weight`` ..., ``linear.weight`` ...)."""
+        self = cls.__new__(cls)
+        self._set(gcn, head)
+        return self
+
+    def _set(self, gcn: Mapping[str, np.ndarray], head: Mapping[str, np.ndarray]) -> None:
+        self.w1, self.w2 = _arr(gcn["conv1.weight"]), _arr(gcn["conv2.weight"])
+        self.b1 = _arr(gcn["conv1.bias"]) if "conv1.bias" in gcn else None
+        self.b2 = _arr(gcn["conv2.bias"]) if "conv2.bias" in gcn else None
+        self.w_head = _arr(head["linear.weight"]).T.copy()
+        self.b_head = _arr(head["linear.bias"])
         self.in_dim, self.out_dim = self.w1.shape[0], self.w2.shape[1]
 
     def __call__(self, graphs: list[Graph]) -> tuple[np.ndarray, np.ndarray]:
@@ -80,22 +109,38 @@ class NumpyWindowGRU:
         gru = model.gru
         if gru.bidirectional or not gru.batch_first or gru.proj_size:
             raise ValueError("only unidirectional, batch-first GRUs without projection")
-        self.in_dim = model.in_dim
-        self.hidden = gru.hidden_size
-        self.out_shape = (1 + model.horizon_frames, model.num_actions)
+        self._set(module_arrays(model), model.horizon_frames)
 
+    @classmethod
+    def from_arrays(cls, state: Mapping[str, np.ndarray], horizon_frames: int) -> NumpyWindowGRU:
+        """From a :class:`WindowGRU`'s state (``gru.weight_ih_l0`` ..., ``head.weight`` ...);
+        the sizes follow from the shapes (the bank's GRUs: unidirectional, batch-first)."""
+        self = cls.__new__(cls)
+        self._set(state, horizon_frames)
+        return self
+
+    def _set(self, state: Mapping[str, np.ndarray], horizon_frames: int) -> None:
+        w_ih0 = state["gru.weight_ih_l0"]
+        self.in_dim = int(w_ih0.shape[1])
+        self.hidden = int(w_ih0.shape[0]) // 3
+        w_head = _arr(state["head.weight"])  # ((1 + H_f) * A, hidden)
+        if w_head.shape[0] % (1 + horizon_frames):
+            raise ValueError(f"head of {w_head.shape[0]} outputs is no multiple of "
+                             f"1 + {horizon_frames} frames")
+        self.out_shape = (1 + horizon_frames, w_head.shape[0] // (1 + horizon_frames))
         # Per layer: W_ih^T (D_in, 3H), W_hh^T (H, 3H), b_ih (3H,), b_hh (3H,).
         self.layers = []
-        for k in range(gru.num_layers):
-            w_ih, w_hh = getattr(gru, f"weight_ih_l{k}"), getattr(gru, f"weight_hh_l{k}")
-            b_ih = getattr(gru, f"bias_ih_l{k}", None) if gru.bias else None
-            b_hh = getattr(gru, f"bias_hh_l{k}", None) if gru.bias else None
-            zeros = np.zeros(3 * self.hidden, np.float32)
-            self.layers.append((_arr(w_ih).T.copy(), _arr(w_hh).T.copy(),
+        zeros = np.zeros(3 * self.hidden, np.float32)
+        k = 0
+        while f"gru.weight_ih_l{k}" in state:
+            b_ih, b_hh = state.get(f"gru.bias_ih_l{k}"), state.get(f"gru.bias_hh_l{k}")
+            self.layers.append((_arr(state[f"gru.weight_ih_l{k}"]).T.copy(),
+                                _arr(state[f"gru.weight_hh_l{k}"]).T.copy(),
                                 zeros if b_ih is None else _arr(b_ih),
                                 zeros if b_hh is None else _arr(b_hh)))
-        self.w_out = _arr(model.head.weight).T.copy()  # (H, (1 + H_f) * A)
-        self.b_out = _arr(model.head.bias)
+            k += 1
+        self.w_out = w_head.T.copy()  # (H, (1 + H_f) * A)
+        self.b_out = _arr(state["head.bias"])
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """x (F, D) float32 -> logits (1 + horizon, num_actions) float32."""

@@ -87,7 +87,7 @@ def test_peer_reports_its_detector_and_falls_back_to_the_default_bank(caplog):
     assert "no bank trained for the pixels detector" in caplog.text
     v = rp.versions()
     assert v["detector"] == "pixels" and v["detector_bank"] is False
-    assert v["weights"] == "default.pt"
+    assert v["weights"] == "default.npz"  # the torch-free arrays of default.pt
 
 
 class _Pub:
