@@ -94,6 +94,11 @@ except ImportError:  # pragma: no cover - a build without the peer package
     _NETWORK_MEASUREMENTS = {}
     SECURE_DEFAULT = SECURE_ONLY = ()
 MEASUREMENTS.update(_NETWORK_MEASUREMENTS)
+try:  # peer start to its liveliness token (peer/bench_start.py)
+    from peer.bench_start import MEASUREMENTS as _START_MEASUREMENTS
+except ImportError:  # pragma: no cover - a build without the peer package
+    _START_MEASUREMENTS = {}
+MEASUREMENTS.update(_START_MEASUREMENTS)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -17,8 +17,10 @@ from swarm_cli.signals import stop_on_signals
 log = logging.getLogger("swarm.peer")
 
 # How long a starting peer looks for another live holder of its robot id (the model bank
-# loads meanwhile): long enough for Zenoh's gossip to reach the other peers of a LAN.
-PROBE_S = 1.5
+# loads meanwhile): on loopback and a LAN Zenoh's gossip links the peers within a few hundred
+# ms; a holder met later is the running node's ClashWatch's (the younger one mutes). Measured
+# start to liveliness token: docs/deploy.md (swarm bench --only peer_start_ms).
+PROBE_MS = 800.0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -57,6 +59,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="the detector feeding this robot's frames: selects the bank "
                         "swarm/weights/<detector>.pt when one exists (else default.pt, with "
                         "a warning); reported in the info JSON")
+    p.add_argument("--probe-ms", type=float, default=PROBE_MS, metavar="MS",
+                   help="look this long for another live holder of the robot id before "
+                        "declaring the liveliness token (default: %(default)s)")
     add_secure_arg(p, "a robot")
     add_zenoh_args(p)
     p.set_defaults(func=run)
@@ -79,19 +84,18 @@ def run(args: argparse.Namespace) -> int:
                          grace_ms=args.grace_ms, late_frames=args.late_frames,
                          summary_every_s=args.summary_every, detector=args.detector,
                          identity=args.identity)
+        if not 0.0 <= args.probe_ms <= 60_000.0:
+            raise ValueError(f"--probe-ms must be within [0, 60000], got {args.probe_ms}")
         zconf = zenoh_config(args)
     except ValueError as exc:
         return usage_error("peer", str(exc))
 
     stop = stop_on_signals(lambda signum: log.info("%s: signal %d, stopping", cfg.robot, signum))
 
-    from peer.engine import Engine
     from peer.identity import StartProbe
-    from peer.logs import EventLog
-    from peer.node import PeerNode
 
     # The session first: a bad endpoint fails fast, and the search for another holder of
-    # this robot id runs while the model bank loads.
+    # this robot id runs while the peer's modules and the model bank load.
     try:
         session = open_session(zconf)
     except ValueError as exc:
@@ -99,7 +103,11 @@ def run(args: argparse.Namespace) -> int:
     handed_over = False
     try:
         probe = StartProbe(session, cfg.fleet, cfg.robot)
-        probe_until = time.monotonic() + PROBE_S
+        probe_until = time.monotonic() + args.probe_ms / 1000.0
+        from peer.engine import Engine
+        from peer.logs import EventLog
+        from peer.node import PeerNode
+
         perception = _load_perception(cfg)
         if isinstance(perception, str):
             return usage_error("peer", perception)
