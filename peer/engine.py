@@ -445,7 +445,9 @@ class Engine:
                 margins_ms=[_r(_ms(rnd.margin_likely_s)), _r(_ms(rnd.margin_unlikely_s))],
                 missing=rnd.missing, silent=rnd.silent,
                 rx_ms=_r(self._rx_ms.get(rnd.frame)), ready_ms=_r(self._ready_ms.get(rnd.frame)),
-                latency_ms=round(lat, 3) if lat is not None else None)
+                latency_ms=round(lat, 3) if lat is not None else None,
+                # A newer own frame was already taken in: this decision came late for 10 Hz.
+                after_next=self.newest_frame is not None and self.newest_frame > rnd.frame)
         if decided:
             self.frames_decided += 1
         self.gather.finish(rnd)

@@ -45,6 +45,22 @@ def port_free(port: int) -> bool:
     return True
 
 
+def proc_memory_mib(pid: int) -> dict[str, float] | None:
+    """``Rss`` and ``Pss`` of a live process in MiB, from /proc/PID/smaps_rollup (PSS shares
+    the pages several processes map, the interpreter's and the libraries', among them: the
+    sum over processes is what they take together). None when it is gone or unreadable."""
+    try:
+        text = Path(f"/proc/{pid}/smaps_rollup").read_text()
+    except OSError:
+        return None
+    out: dict[str, float] = {}
+    for line in text.splitlines():
+        key, _, rest = line.partition(":")
+        if key in ("Rss", "Pss") and rest.strip().endswith("kB"):
+            out[key.lower() + "_mib"] = round(int(rest.split()[0]) / 1024.0, 2)
+    return out or None
+
+
 class Child:
     """A child process; its stdout lines go to ``on_line`` (and JSON ones to ``events``)."""
 
@@ -232,6 +248,16 @@ class LocalSwarm:
             return self.sim.p.wait(timeout)
         except subprocess.TimeoutExpired:
             return None
+
+    def memory_mib(self) -> dict[str, dict[str, float]]:
+        """``rss_mib`` / ``pss_mib`` of every live child (peers by robot id, and ``sim``)."""
+        kids = {**self.peers, **({"sim": self.sim} if self.sim is not None else {})}
+        out = {}
+        for name, c in kids.items():
+            m = proc_memory_mib(c.pid) if c.alive() else None
+            if m is not None:
+                out[name] = m
+        return out
 
     def stop(self) -> dict[str, int | None]:
         codes: dict[str, int | None] = {}

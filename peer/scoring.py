@@ -147,9 +147,45 @@ def summarize(robots: list[str], events: dict[str, list[dict[str, Any]]],
                       "share_in_mode": _share(fv_coll, fv_total)},
         "latency_ms": {"p50": _pct(lat_all, 50), "p99": _pct(lat_all, 99)},
     }
+    out.update(timeliness(robots, events, views))
     if extra:
         out.update(extra)
     return out
+
+
+def timeliness(robots: list[str], events: dict[str, list[dict[str, Any]]],
+               views: Views | None) -> dict[str, Any]:
+    """``seen_decided``: of the (robot, frame) pairs in which the robot's detections hold a
+    worker (the truth's ``views``), the share it decided with its own vote (``seen``);
+    ``late``: robot-frames decided after the robot's next frame had arrived (``after_next``)
+    plus frames dropped undecided as late, over all the robot-frames taken in."""
+    seen_pairs = {(r, f) for f, by in (views or {}).items() for r, rows in by.items()
+                  if rows and r in robots}
+    decided: set[tuple[str, int]] = set()
+    own: set[tuple[str, int]] = set()
+    after: set[tuple[str, int]] = set()
+    dropped = 0
+    for r in robots:
+        evs = events.get(r, [])
+        for e in evs:
+            if e.get("event") != "decision":
+                continue
+            key = (r, int(e["frame"]))
+            decided.add(key)
+            if e.get("seen"):
+                own.add(key)
+            if e.get("after_next"):
+                after.add(key)
+        final = next((e for e in reversed(evs) if e.get("event") == "summary"), {})
+        # Own frames (or their rounds) dropped undecided as too old (peer/guard.py LATE).
+        dropped += int((final.get("rejected_by_reason") or {}).get("late", 0))
+    taken = len(decided) + dropped
+    return {
+        "seen_decided": {"pairs": len(seen_pairs), "decided": len(seen_pairs & own),
+                         "share": _share(len(seen_pairs & own), len(seen_pairs))},
+        "late": {"after_next": len(after), "dropped_late": dropped, "robot_frames": taken,
+                 "share": _share(len(after) + dropped, taken)},
+    }
 
 
 def format_table(summary: dict[str, Any]) -> str:

@@ -33,6 +33,7 @@ from sim_bridge.humans import DT_S, Human, HumanState
 from sim_bridge.identity import anonymize, true_ids
 from sim_bridge.layout import Layout, load_layout
 from sim_bridge.occlusion import Occluders
+from sim_bridge.placement import place_robots
 from sim_bridge.planner import OccupancyGrid
 from sim_bridge.pose_noise import PoseNoise
 from sim_bridge.robots import DEFAULT_CAMERA, ROBOT_HEIGHT_M, ROBOT_RADIUS_M, Robot
@@ -108,9 +109,8 @@ class World:
         self.same_clothes = bool(same_clothes)
         self.cfg = scenario if isinstance(scenario, ScenarioConfig) else scenario_config(scenario)
         self.layout = layout if isinstance(layout, Layout) else load_layout(layout)
-        if not 1 <= num_robots <= len(self.layout.robots):
-            raise ValueError(f"layout {self.layout.name!r} places 1..{len(self.layout.robots)} "
-                             f"robots, asked for {num_robots}")
+        # More robots than the layout places by hand: the rest by the coverage search.
+        self.layout = place_robots(self.layout, num_robots, walk_clearance_m=WALK_CLEARANCE_M)
         if not 1 <= num_humans <= 8:
             raise ValueError(f"1..8 humans, asked for {num_humans}")
         self.num_robots = num_robots

@@ -24,6 +24,9 @@ from swarm_cli.world_args import WorldOptions, add_world_args, world_options
 
 log = logging.getLogger("swarm.demo")
 
+# sim_bridge/placement.py: the layout's six robots and the coverage search's.
+MAX_ROBOTS = 32
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -67,8 +70,9 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"swarm demo: {exc}", file=sys.stderr)
         return 2
-    if not 1 <= args.robots <= 6:
-        print("swarm demo: --robots must be within 1..6 (the layout places six)", file=sys.stderr)
+    if not 1 <= args.robots <= MAX_ROBOTS:
+        print(f"swarm demo: --robots must be within 1..{MAX_ROBOTS} (the layout places six, "
+              "the coverage search the rest)", file=sys.stderr)
         return 2
     if not 0.0 <= args.drop <= 1.0:
         print("swarm demo: --drop must be within [0, 1]", file=sys.stderr)
@@ -155,6 +159,7 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
     views: dict[int, dict[str, dict[int, int]]] = {}
     truth_raw: list[bytes] = []
     session = None
+    memory: dict[str, dict[str, float]] = {}
     t_start = time.time()
     try:
         print(f"starting {spec.robots} peers (r1 on {spec.hub}) ...", flush=True)
@@ -182,6 +187,7 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
             print("stopping the sim early", file=sys.stderr)
         stop.wait(0.5)  # the last frame's decisions
         sub.undeclare()
+        memory = swarm.memory_mib()  # before the peers stop: what they held at the end
     finally:
         codes = swarm.stop()
         if session is not None:
@@ -215,6 +221,7 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
                                "pose_noise": [world.pose_noise_m, world.pose_noise_deg],
                                "same_clothes": world.same_clothes,
                                "exit_codes": codes,
+                               **memory_summary(spec.robot_ids, memory),
                                "logs": str(swarm.log_dir)})
     print()
     print(format_table(summary))
@@ -226,6 +233,13 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
     if bad:
         print(f"non-zero exit codes: {bad} (logs in {swarm.log_dir})", file=sys.stderr)
     return 0 if not bad else 1
+
+
+def memory_summary(robots: list[str], memory: dict[str, dict[str, float]]) -> dict:
+    """``pss_mib``: each robot peer's PSS at the end of the run, and their total."""
+    pss = {r: memory[r]["pss_mib"] for r in robots if "pss_mib" in memory.get(r, {})}
+    return {"pss_mib": {**pss, "peers_total": round(sum(pss.values()), 1)},
+            "sim_pss_mib": memory.get("sim", {}).get("pss_mib")}
 
 
 def swarm_spec(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
