@@ -73,6 +73,7 @@ class Child:
         self.p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=self._err, text=True,
                                   env=env)
         self.pid = self.p.pid
+        self.t_start = time.time()  # unix time it was started (for its age)
         self._interrupted = False
         self.on_event = on_event
         self.events: list[dict[str, Any]] = []
@@ -120,6 +121,27 @@ class Child:
             self._interrupted = True
             with contextlib.suppress(ProcessLookupError):
                 os.kill(self.pid, signal.SIGINT)
+
+    def kill(self, timeout_s: float = 5.0) -> int | None:
+        """SIGKILL, as a crash or a power cut: no clean-up in the child (its token is dropped
+        when its links close). Waits for the exit; returns the exit code."""
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(self.pid, signal.SIGKILL)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self.p.wait(timeout_s)
+        return self.p.returncode
+
+    def freeze(self) -> None:
+        """SIGSTOP: the process stops mid-flight (a hung robot); its links stay open but go
+        silent, so the others' leases expire. :meth:`thaw` resumes it."""
+        if self.p.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(self.pid, signal.SIGSTOP)
+
+    def thaw(self) -> None:
+        """SIGCONT after :meth:`freeze`."""
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(self.pid, signal.SIGCONT)
 
     def stop(self, grace_s: float = 5.0) -> int | None:
         if self.p.poll() is None:
@@ -196,6 +218,7 @@ class LocalSwarm:
         self.log_dir = Path(log_dir or tempfile.mkdtemp(prefix="swarm-demo-"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.peers: dict[str, Child] = {}
+        self.retired: list[Child] = []  # peers killed and restarted (restart_peer)
         self.sim: Child | None = None
         self.env = dict(os.environ)
         # Where this code lives, so that children import the same packages.
@@ -222,10 +245,27 @@ class LocalSwarm:
                 "--wait-s", "60", *_zenoh_flags(s.endpoint(0), s.hub), *s.secure_args(),
                 *s.sim_args]
 
-    def start_peer(self, robot: str) -> Child:
-        c = Child(robot, self.peer_argv(robot), self.on_event, self.log_dir, self.env)
+    def start_peer(self, robot: str, log_name: str | None = None) -> Child:
+        """Start ``robot``'s peer; ``log_name`` (default the robot id) names its stderr file
+        and is the name ``on_event`` gets."""
+        c = Child(log_name or robot, self.peer_argv(robot), self.on_event, self.log_dir,
+                  self.env)
         self.peers[robot] = c
         return c
+
+    def restart_peer(self, robot: str) -> Child:
+        """SIGKILL ``robot``'s peer and start it again at once (``<robot>.<n>`` logs); the
+        killed process stays in :attr:`retired` with its events."""
+        old = self.peers[robot]
+        old.kill()
+        old.stop()  # reaps it, joins its reader, closes its log
+        self.retired.append(old)
+        n = sum(1 for c in self.retired if c.argv == old.argv)
+        return self.start_peer(robot, f"{robot}.{n}")
+
+    def children(self) -> list[Child]:
+        """Every process started, the retired ones included, the sim last."""
+        return [*self.retired, *self.peers.values(), *([self.sim] if self.sim else [])]
 
     def start_peers(self, timeout: float = 120.0) -> list[str]:
         """Start every peer (the hub first); returns the robots that failed to come up."""

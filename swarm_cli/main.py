@@ -29,6 +29,7 @@ SUBCOMMANDS: dict[str, str] = {
     "plot": "swarm_cli.cmd_plot",
     "fleet": "swarm_cli.cmd_fleet",
     "bank": "swarm_cli.cmd_bank",
+    "soak": "swarm_cli.cmd_soak",
 }
 
 
