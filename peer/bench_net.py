@@ -2,8 +2,9 @@
 
 * ``codec_us``: encode / decode of the messages a robot handles per frame (embedding, vote,
   decision, and its camera frame), microseconds;
-* ``e2e_ms``: 4 peers and the sim on loopback, no loss: time from a frame's publication by
-  the sim (the FrameMsg's ``ts``) to each robot's published decision for it;
+* ``e2e_ms``: ``--robots`` peers (4) and the sim with ``--humans`` workers (1) on loopback, no
+  loss: time from a frame's publication by the sim (the FrameMsg's ``ts``) to each robot's
+  published decision for it;
 * ``zenoh_rtt_ms``: in the same run, at the same 10 Hz pace, a ping from this process to a
   bare Zenoh echo process and back: what the network itself costs (one way is about half);
 * ``e2e_tls_ms`` (``swarm bench --secure``): ``e2e_ms`` again with every process a member of a
@@ -152,7 +153,8 @@ def measure_network(args: argparse.Namespace, secure: str | None = None) -> dict
             port = s.getsockname()[1]
     if not port_free(port):
         raise RuntimeError(f"port {port} in use")
-    spec = SwarmSpec(robots=robots, humans=1, scenario=int(getattr(args, "net_scenario", 3)),
+    humans = int(getattr(args, "humans", 1) or 1)
+    spec = SwarmSpec(robots=robots, humans=humans, scenario=int(getattr(args, "net_scenario", 3)),
                      seconds=seconds, drop=0.0, seed=int(getattr(args, "seed", 0)), port=port,
                      weights=getattr(args, "weights", None), secure=secure)
     swarm = LocalSwarm(spec)
@@ -213,7 +215,8 @@ def _e2e(swarm: Any, spec: Any, seconds: float, warm_frames: int) -> dict[str, A
             if (e.get("event") == "decision" and e.get("latency_ms") is not None
                     and int(e["frame"]) >= warm_frames):
                 lat.append(float(e["latency_ms"]))
-    return {**_stats(lat), "robots": spec.robots, "scenario": spec.scenario,
+    return {**_stats(lat), "robots": spec.robots, "humans": spec.humans,
+            "scenario": spec.scenario,
             "seconds": seconds, "transport": spec.scheme}
 
 

@@ -89,6 +89,11 @@ class _Slot:
     visibility: float = 0.0
 
 
+# How peers beyond the largest collective model (n_max) enter the mean: "all" of them, or the
+# n_max - 1 "best" by visibility x confidence (measured: docs/models.md, swarm eval crowd).
+PEER_RULES = ("all", "best")
+
+
 def mode_name(n_robots: int, n_max: int) -> str:
     """ "ego" for one robot, else "collective-<min(n, n_max)>"."""
     return "ego" if n_robots <= 1 else f"collective-{min(n_robots, n_max)}"
@@ -97,7 +102,10 @@ def mode_name(n_robots: int, n_max: int) -> str:
 class RobotPerception:
     """Online perception of one robot (see the module docstring)."""
 
-    def __init__(self, bank: ModelBank | ArrayBank, robot: str) -> None:
+    def __init__(self, bank: ModelBank | ArrayBank, robot: str, peer_rule: str = "all") -> None:
+        if peer_rule not in PEER_RULES:
+            raise ValueError(f"peer_rule must be one of {PEER_RULES}, got {peer_rule!r}")
+        self.peer_rule = peer_rule
         if hasattr(bank, "eval"):
             bank.eval()  # a torch bank: callers that run it beside us expect eval mode
         self.bank = bank
@@ -142,11 +150,19 @@ class RobotPerception:
 
     # -- peers in, vote out ------------------------------------------------------------------
 
-    def record_peers(self, human: int, frame: int,
-                     peer_embeddings: Mapping[str, np.ndarray]) -> int:
-        """Store the mean of the peers' embeddings for (human, frame); returns their count."""
-        embs = [np.asarray(e, dtype=np.float32) for r, e in peer_embeddings.items()
-                if r != self.robot]
+    def record_peers(self, human: int, frame: int, peer_embeddings: Mapping[str, np.ndarray],
+                     scores: Mapping[str, float] | None = None) -> int:
+        """Store the mean of the peers' embeddings for (human, frame); returns their count.
+
+        With more peers than the largest collective model takes (n_max - 1) and the "best"
+        rule, only the n_max - 1 with the highest ``scores`` (visibility x confidence; a peer
+        without one scores 0) enter the mean; the "all" rule (default) averages them all."""
+        items = [(r, e) for r, e in peer_embeddings.items() if r != self.robot]
+        cap = self.config.n_max - 1
+        if self.peer_rule == "best" and len(items) > cap:
+            sc = scores or {}
+            items = sorted(items, key=lambda re: (-float(sc.get(re[0], 0.0)), re[0]))[:cap]
+        embs = [np.asarray(e, dtype=np.float32) for _r, e in items]
         for e in embs:
             if e.shape != (self.config.embed_dim,) or not np.all(np.isfinite(e)):
                 raise ValueError(f"peer embedding of shape {e.shape} or non-finite")
@@ -155,10 +171,10 @@ class RobotPerception:
         slot.peer_mean = np.mean(np.stack(embs), axis=0).astype(np.float32) if embs else None
         return len(embs)
 
-    def decide(self, human: int, frame: int,
-               peer_embeddings: Mapping[str, np.ndarray]) -> Vote | None:
+    def decide(self, human: int, frame: int, peer_embeddings: Mapping[str, np.ndarray],
+               scores: Mapping[str, float] | None = None) -> Vote | None:
         """The robot's vote for ``human`` at ``frame``, None if it does not see the human."""
-        k = self.record_peers(human, frame, peer_embeddings)
+        k = self.record_peers(human, frame, peer_embeddings, scores)
         hist = self._history.get(human, {})
         now = hist.get(frame)
         if now is None or now.embedding is None:

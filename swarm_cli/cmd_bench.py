@@ -108,6 +108,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--weights", default=None, help="model bank (default: packaged)")
     p.add_argument("--iters", type=int, default=1000, help="timed repetitions per step")
     p.add_argument("--robots", type=int, default=4, help="robots in the swarm")
+    p.add_argument("--humans", type=int, default=1,
+                   help="workers in the network run (e2e_ms, zenoh_rtt_ms)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (a peer uses 1)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--camera-frames", type=int, default=40,

@@ -32,6 +32,7 @@ STUDY_HELP = {
     "frames": "3, 5 and 10 frames per window",
     "humans": "three workers at once, per robot, model and worker",
     "correlation": "Spearman's rho of visibility and confidence against accuracy",
+    "crowd": "8 robots, more than n_max: every peer into the mean, or the n_max - 1 best",
 }
 
 

@@ -59,14 +59,19 @@ def loss_rng(seed: int, episode: int, drop: float) -> np.random.Generator:
 
 
 def run_episode(bank: ModelBank, ep: Episode, drop: float, rng: np.random.Generator,
-                tally: Tally, logs: dict[str, list[dict[str, Any]]] | None = None) -> None:
-    """Play one episode through R in-process peers with loss ``drop``; counts into ``tally``."""
+                tally: Tally, logs: dict[str, list[dict[str, Any]]] | None = None,
+                peer_rule: str = "all") -> None:
+    """Play one episode through R in-process peers with loss ``drop``; counts into ``tally``.
+    ``peer_rule``: which peers enter the mean beyond n_max (swarm.runtime.PEER_RULES); "best"
+    scores each peer by its visibility now x the confidence of its last vote that arrived."""
     if not 0.0 <= drop <= 1.0:
         raise ValueError(f"drop must be within [0, 1], got {drop}")
     names = ep.robots
     R = len(names)
-    peers = [RobotPerception(bank, r) for r in names]
+    peers = [RobotPerception(bank, r, peer_rule) for r in names]
     off_diag = ~np.eye(R, dtype=bool)
+    # last_conf[i][(j, h)]: confidence of robot j's last vote on h that reached robot i.
+    last_conf: list[dict[tuple[int, int], float]] = [{} for _ in range(R)]
     for frame_obs in ep.observations():
         f = frame_obs[0].frame
         frames = [p.embed(o) for p, o in zip(peers, frame_obs, strict=True)]
@@ -78,9 +83,11 @@ def run_episode(bank: ModelBank, ep: Episode, drop: float, rng: np.random.Genera
             vote_ok = (rng.random((R, R)) >= drop) & off_diag
             votes: list[Vote | None] = []
             for i, p in enumerate(peers):
-                got = {names[j]: frames[j][h].embedding for j in range(R)
-                       if emb_ok[i, j] and h in frames[j]}
-                v = p.decide(h, f, got)
+                js = [j for j in range(R) if emb_ok[i, j] and h in frames[j]]
+                got = {names[j]: frames[j][h].embedding for j in js}
+                scores = {names[j]: frames[j][h].visibility * last_conf[i].get((j, h), 1.0)
+                          for j in js}
+                v = p.decide(h, f, got, scores)
                 votes.append(v)
                 if h in frames[i]:
                     tally.add("gnn", frames[i][h].gnn_pred == label)
@@ -90,6 +97,8 @@ def run_episode(bank: ModelBank, ep: Episode, drop: float, rng: np.random.Genera
                 ballots = [(i, votes[i])] if votes[i] is not None else []
                 ballots += [(j, votes[j]) for j in range(R)
                             if vote_ok[i, j] and votes[j] is not None]
+                for j, v in ballots:
+                    last_conf[i][(j, h)] = float(v.conf)
                 if not ballots:
                     continue
                 res = consensus([SimpleVote(v.pred, v.conf, v.vis) for _, v in ballots],

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from swarm.studies import correlation, count, errors, humans, loss, robots, sweep
+from swarm.studies import correlation, count, crowd, errors, humans, loss, robots, sweep
 from swarm.studies.context import StudyContext, StudyResult
 
 Study = Callable[[StudyContext], StudyResult]
@@ -19,4 +19,5 @@ STUDIES: dict[str, Study] = {
     "window": sweep.run_window,
     "frames": sweep.run_frames,
     "humans": humans.run,
+    "crowd": crowd.run,
 }
