@@ -61,6 +61,16 @@ def proc_memory_mib(pid: int) -> dict[str, float] | None:
     return out or None
 
 
+def proc_cpu_s(pid: int) -> float | None:
+    """User + system CPU seconds a live process has used so far (/proc/PID/stat)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = stat.rsplit(")", 1)[-1].split()  # after "pid (comm)": state is field 3
+    return round((int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK"), 2)
+
+
 class Child:
     """A child process; its stdout lines go to ``on_line`` (and JSON ones to ``events``)."""
 
@@ -290,13 +300,14 @@ class LocalSwarm:
             return None
 
     def memory_mib(self) -> dict[str, dict[str, float]]:
-        """``rss_mib`` / ``pss_mib`` of every live child (peers by robot id, and ``sim``)."""
+        """``rss_mib`` / ``pss_mib`` and ``cpu_s`` (CPU seconds so far) of every live child
+        (peers by robot id, and ``sim``)."""
         kids = {**self.peers, **({"sim": self.sim} if self.sim is not None else {})}
         out = {}
         for name, c in kids.items():
             m = proc_memory_mib(c.pid) if c.alive() else None
             if m is not None:
-                out[name] = m
+                out[name] = {**m, "cpu_s": proc_cpu_s(c.pid)}
         return out
 
     def stop(self) -> dict[str, int | None]:

@@ -236,10 +236,14 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
 
 
 def memory_summary(robots: list[str], memory: dict[str, dict[str, float]]) -> dict:
-    """``pss_mib``: each robot peer's PSS at the end of the run, and their total."""
+    """``pss_mib``: each robot peer's PSS at the end of the run, and their total; ``cpu_s``."""
     pss = {r: memory[r]["pss_mib"] for r in robots if "pss_mib" in memory.get(r, {})}
+    cpu = {r: memory[r]["cpu_s"] for r in robots if memory.get(r, {}).get("cpu_s") is not None}
     return {"pss_mib": {**pss, "peers_total": round(sum(pss.values()), 1)},
-            "sim_pss_mib": memory.get("sim", {}).get("pss_mib")}
+            "sim_pss_mib": memory.get("sim", {}).get("pss_mib"),
+            # CPU seconds each process used over the whole run (start-up included).
+            "cpu_s": {**cpu, "peers_total": round(sum(cpu.values()), 1),
+                      "sim": memory.get("sim", {}).get("cpu_s")}}
 
 
 def swarm_spec(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
