@@ -106,6 +106,8 @@ class Engine:
         self.tx: Counter[str] = Counter()
         self.latencies: deque[float] = deque(maxlen=5000)
         self.last_vote: dict[int, dict[str, Any]] = {}
+        self._peer_vis: dict[tuple[str, int, int], float] = {}
+        self._peer_conf: dict[tuple[str, int], float] = {}
         self.last_decision: dict[int, dict[str, Any]] = {}
         self._own_votes: dict[int, dict[int, OwnVote]] = {}
         self._frame_ts: dict[int, float] = {}
@@ -329,6 +331,10 @@ class Engine:
         if kind == SEEN:
             self.identity.receive(msg)  # where the sender sees whom: for our next frame
         item = msg.emb if kind == EMB else msg.humans.tolist() if kind == SEEN else msg
+        if kind == EMB:  # what ranks this peer when more deliver than n_max takes
+            _put(self._peer_vis, (robot, f, h), float(msg.vis), PEER_SCORES_KEPT)
+        elif kind == VOTE:
+            _put(self._peer_conf, (robot, h), float(msg.conf), PEER_SCORES_KEPT)
         self.gather.add(kind, robot, f, h, item, now)
         rnd = self.gather.rounds.get(f)
         if kind == EMB and rnd is not None and rnd.decided and robot in rnd.emb.get(h, {}):
@@ -367,6 +373,13 @@ class Engine:
                           f"(newest {self.newest_frame})")
         self.gather.finish(rnd)
 
+    def _peer_scores(self, frame: int, human: int, others: dict[str, Any]) -> dict[str, float]:
+        """Visibility (its embedding's) x confidence (its last vote on the human, 1 before
+        any) of each peer that delivered: which n_max - 1 enter the collective input when
+        more deliver (swarm.runtime, peer_rule "best")."""
+        return {r: self._peer_vis.get((r, frame, human), 0.0)
+                * self._peer_conf.get((r, human), 1.0) for r in others}
+
     def _decide(self, rnd: Round, now: float) -> None:
         votes: dict[int, OwnVote] = {}
         ts = self.wall()
@@ -375,7 +388,8 @@ class Engine:
         for h in sorted(rnd.mine | set(rnd.emb)):
             others = rnd.emb_from(h)
             try:
-                vote = self.perception.decide(rnd.frame, h, others)
+                vote = self.perception.decide(rnd.frame, h, others,
+                                              self._peer_scores(rnd.frame, h, others))
                 if vote is None:
                     continue
                 msg = VoteMsg(robot=self.me, human=h, frame=rnd.frame, ts=ts, pred=int(vote.pred),
@@ -502,14 +516,18 @@ class Engine:
 
 
 MAX_HUMANS_KEPT = 64
+# (peer, frame, human) visibilities and (peer, human) confidences: a few frames of a full
+# fleet (32 robots x 8 workers x 8 frames).
+PEER_SCORES_KEPT = 2048
 
 
-def _put(table: dict, key: Any, value: Any) -> None:
+def _put(table: dict, key: Any, value: Any, limit: int = 0) -> None:
     """Per-human status tables keep the most recently updated humans only (a live robot that
-    lies about human ids cannot grow them without bound)."""
+    lies about human ids cannot grow them without bound); ``limit`` (default
+    MAX_HUMANS_KEPT) entries at most."""
     table.pop(key, None)
     table[key] = value
-    while len(table) > MAX_HUMANS_KEPT:
+    while len(table) > (limit or MAX_HUMANS_KEPT):
         del table[next(iter(table))]
 
 

@@ -22,6 +22,10 @@ from swarm.observation import FrameObservation
 
 log = logging.getLogger(__name__)
 
+# More peers delivering than n_max - 1: the n_max - 1 best by visibility x confidence enter
+# the collective input (measured against averaging them all: docs/models.md, swarm eval crowd).
+PEER_RULE = "best"
+
 
 @dataclass(frozen=True)
 class OwnEmbedding:
@@ -43,7 +47,10 @@ class OwnVote:
 class Perception(Protocol):
     def embed(self, obs: FrameObservation) -> dict[int, OwnEmbedding]: ...
 
-    def decide(self, frame: int, human: int, others: dict[str, np.ndarray]) -> OwnVote | None:
+    def decide(self, frame: int, human: int, others: dict[str, np.ndarray],
+               scores: dict[str, float] | None = None) -> OwnVote | None:
+        """``scores``: each peer's visibility x confidence, which rank them when more
+        deliver than the largest collective model takes."""
         ...
 
     def record(self, frame: int, human: int, others: dict[str, np.ndarray]) -> None: ...
@@ -87,7 +94,7 @@ class RuntimePerception:
             import torch
 
             torch.set_num_threads(max(1, int(torch_threads)))
-        self.rp = RobotPerception(self.bank, robot)
+        self.rp = RobotPerception(self.bank, robot, PEER_RULE)
         digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
         meta = self.bank.meta if isinstance(self.bank.meta, dict) else {}
         self._versions: dict[str, Any] = {
@@ -108,8 +115,9 @@ class RuntimePerception:
         return {h: OwnEmbedding(h, hf.embedding, float(hf.visibility))
                 for h, hf in self.rp.embed(obs).items()}
 
-    def decide(self, frame: int, human: int, others: dict[str, np.ndarray]) -> OwnVote | None:
-        v = self.rp.decide(human, frame, others)
+    def decide(self, frame: int, human: int, others: dict[str, np.ndarray],
+               scores: dict[str, float] | None = None) -> OwnVote | None:
+        v = self.rp.decide(human, frame, others, scores)
         if v is None:
             return None
         return OwnVote(human, int(v.pred), float(v.conf), float(v.vis), v.mode,

@@ -66,7 +66,7 @@ class FakePerception:
         self.seen[obs.frame] = set(hs)
         return {h: OwnEmbedding(h, np.full(128, 0.5, np.float32), 0.6) for h in hs}
 
-    def decide(self, frame, human, others):
+    def decide(self, frame, human, others, scores=None):
         for e in others.values():
             assert e.shape == (128,) and np.all(np.isfinite(e))
         self.decided.append((frame, human, tuple(sorted(others))))

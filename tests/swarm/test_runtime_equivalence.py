@@ -40,3 +40,37 @@ def test_robot_id_is_checked(tiny_bank, episodes):
     obs = episodes["test"][0].observation(0, 0)
     with pytest.raises(ValueError):
         RobotPerception(tiny_bank, "r9").embed(obs)
+
+
+def test_best_rule_keeps_the_n_max_minus_1_best_peers(tiny_bank, episodes):
+    """More peers than the largest model takes: "best" averages the n_max - 1 with the highest
+    visibility x confidence, exactly as if only those had delivered; "all" averages them all."""
+    ep = episodes["test"][0]
+    cap = tiny_bank.config.n_max - 1  # 2
+    rng = np.random.default_rng(0)
+    checked = 0
+    for f, frame_obs in enumerate(ep.observations()):
+        obs = frame_obs[0]
+        h = ep.humans[0]
+        best, only, every = (RobotPerception(tiny_bank, obs.robot, rule)
+                             for rule in ("best", "all", "all"))
+        for p in (best, only, every):
+            if not p.embed(obs):
+                break
+        else:
+            peers = {f"p{i}": rng.normal(size=128).astype(np.float32) for i in range(4)}
+            scores = {"p0": 0.1, "p1": 0.9, "p2": 0.5, "p3": 0.2}
+            top = {k: peers[k] for k in ("p1", "p2")}
+            vb, vo = best.decide(h, f, peers, scores), only.decide(h, f, top)
+            va = every.decide(h, f, peers)
+            if vb is None:
+                continue
+            assert vb.mode == vo.mode == va.mode == f"collective-{cap + 1}"
+            np.testing.assert_array_equal(vb.probs, vo.probs)
+            assert not np.array_equal(vb.probs, va.probs)
+            checked += 1
+        if checked >= 3:
+            break
+    assert checked >= 3
+    with pytest.raises(ValueError, match="peer_rule"):
+        RobotPerception(tiny_bank, "r1", "median")
