@@ -80,7 +80,11 @@ def summarize(robots: list[str], events: dict[str, list[dict[str, Any]]],
                  if len(by) == n and all(by[r].get("seen") for r in robots)}
     # Frames in which at least one robot saw a human (a robot that sees always decides).
     visible = {f for (f, _h), by in table.items() if any(e.get("seen") for e in by.values())}
-    full_mode = f"collective-{n}" if n > 1 else "ego"
+    # A fleet larger than the bank's largest model runs collective-n_max with everyone in view.
+    n_max = min((int(e["models"]["n_max"]) for r in robots for e in events.get(r, [])
+                 if e.get("event") == "start" and isinstance(e.get("models"), dict)
+                 and isinstance(e["models"].get("n_max"), int)), default=n)
+    full_mode = f"collective-{min(n, n_max)}" if n > 1 else "ego"
     rows = []
     all_cons = [0, 0]
     lat_all: list[float] = []
