@@ -231,7 +231,14 @@ class Soak:
             back = next((float(e["t"]) - f.t_back for e in list(f.victim.events)
                          if e.get("event") == "decision" and float(e.get("t", 0)) >= f.t_back),
                         None)
+        # Of a restart, how long the new process took to come up (its start event, after its
+        # liveliness token): on a saturated machine most of recovered_s.
+        started = None
+        if f.kind == "kill" and f.victim is not None and f.t_back is not None:
+            started = next((float(e["t"]) - f.t_back for e in list(f.victim.events)
+                            if e.get("event") == "start"), None)
         return {"kind": f.kind, "robot": f.robot, "t_s": round(f.t - self.t0, 2),
+                "started_s": round(started, 3) if started is not None else None,
                 "reflected_s": round(max(reflected), 3) if reflected and not missing else None,
                 "not_reflected_by": missing,
                 "recovered_s": round(back, 3) if back is not None else None}
