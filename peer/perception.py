@@ -67,12 +67,7 @@ class RuntimePerception:
 
     def __init__(self, robot: str, weights: str | None = None, torch_threads: int = 1,
                  detector: str = "geometric") -> None:
-        from swarm.bank_arrays import (
-            BANK_VERSION,
-            arrays_path,
-            detector_weights_path,
-            load_runtime_bank,
-        )
+        from swarm.bank_arrays import BANK_VERSION, arrays_path, detector_weights_path
         from swarm.runtime import RobotPerception
 
         # An explicit bank wins; else the bank trained for the detector that feeds this robot
@@ -134,3 +129,17 @@ class RuntimePerception:
 
     def versions(self) -> dict[str, Any]:
         return dict(self._versions)
+
+
+def load_runtime_bank(path: str | Path) -> Any:
+    """The bank a robot runs: an ``.npz`` read with NumPy only; a ``.pt`` given explicitly
+    goes through torch (it is imported for it; ``swarm bank export`` avoids that)."""
+    path = Path(path)
+    if path.suffix == ".npz":
+        from swarm.bank_arrays import ArrayBank
+
+        return ArrayBank.load(path)
+    from swarm.bundle import ModelBank  # torch: only for a bank that exists as .pt alone
+
+    log.info("%s: a torch bank: loading torch for it (swarm bank export makes an .npz)", path)
+    return ModelBank.load(path)

@@ -160,15 +160,3 @@ def detector_weights_path(detector: str) -> tuple[Path, bool]:
 def arrays_path(pt: Path) -> Path:
     """Where the arrays of the bank ``pt`` live: the same name with ``.npz``."""
     return pt.with_suffix(".npz")
-
-
-def load_runtime_bank(path: str | Path) -> Any:
-    """The bank a robot runs: an ``.npz`` read with NumPy only; a ``.pt`` given explicitly
-    goes through torch (it is imported for it; ``swarm bank export`` avoids that)."""
-    path = Path(path)
-    if path.suffix == ".npz":
-        return ArrayBank.load(path)
-    from swarm.bundle import ModelBank  # torch: only for a bank that exists as .pt alone
-
-    log.info("%s: a torch bank: loading torch for it (swarm bank export makes an .npz)", path)
-    return ModelBank.load(path)

@@ -32,3 +32,18 @@ def test_swarm_peer_never_imports_torch(tmp_path):
                 if ln.startswith("import time:")]
     assert "peer.engine" in imported  # the listing is real: the peer's own modules are in it
     assert not [m for m in imported if m == "torch" or m.startswith("torch.")]
+
+
+def test_runtime_bank_picks_the_reader_by_suffix(tmp_path):
+    import torch
+
+    from peer.perception import load_runtime_bank
+    from swarm.bank_arrays import ArrayBank
+    from swarm.bundle import ModelBank
+
+    torch.manual_seed(0)
+    tiny_bank = ModelBank()
+    tiny_bank.to_arrays().save(tmp_path / "b.npz")
+    tiny_bank.save(tmp_path / "b.pt")
+    assert isinstance(load_runtime_bank(tmp_path / "b.npz"), ArrayBank)
+    assert not isinstance(load_runtime_bank(tmp_path / "b.pt"), ArrayBank)

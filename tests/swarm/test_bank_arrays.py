@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from swarm.bank_arrays import META_KEY, ArrayBank, BankError, load_runtime_bank
+from swarm.bank_arrays import META_KEY, ArrayBank, BankError
 from swarm.runtime import RobotPerception
 
 
@@ -36,13 +36,6 @@ def test_arrays_roundtrip_and_decide_as_the_torch_bank(tmp_path, tiny_bank, epis
                 np.testing.assert_array_equal(va.forecast, vb.forecast)
                 votes += 1
     assert votes > 50
-
-
-def test_runtime_bank_picks_the_reader_by_suffix(tmp_path, tiny_bank):
-    tiny_bank.to_arrays().save(tmp_path / "b.npz")
-    tiny_bank.save(tmp_path / "b.pt")
-    assert isinstance(load_runtime_bank(tmp_path / "b.npz"), ArrayBank)
-    assert not isinstance(load_runtime_bank(tmp_path / "b.pt"), ArrayBank)
 
 
 def _write(path, entries):
