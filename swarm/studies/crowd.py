@@ -40,7 +40,9 @@ def _run(ctx: StudyContext) -> StudyResult:
     bank = ctx.bank()
     n_max = bank.config.n_max
     robots = int(ctx.option("crowd_robots", ROBOTS))
-    eps = ctx.eval_episodes(SCENARIO, robots, episodes=ctx.option("crowd_episodes", EPISODES))
+    # In-process peers cost ~10x the batched evaluator: at most EPISODES unless asked.
+    n_eps = int(ctx.option("crowd_episodes", min(EPISODES, ctx.episodes)))
+    eps = ctx.eval_episodes(SCENARIO, robots, episodes=n_eps)
     top = f"collective-{n_max}"
     rows: list[dict[str, Any]] = []
     for drop in DROPS:

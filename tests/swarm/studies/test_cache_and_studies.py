@@ -50,6 +50,9 @@ EXPECTED_KEYS = {
     "window": {"seconds", "ego_t", "collective_t", "collective_h"},
     "frames": {"frames", "ego_t", "collective_t", "collective_h"},
     "humans": {"robot", "model", "human", "colour", "acc"},
+    # The tiny bank's n_max is 3.
+    "crowd": {"rule", "drop", "collective_3_samples", "collective_3", "consensus_samples",
+              "consensus"},
 }
 
 
@@ -57,7 +60,7 @@ EXPECTED_KEYS = {
 def test_every_study_writes_its_json_shape(name, ctx, fast_training):
     ctx.train = type(ctx.train)(episodes=2, budget_s=1.0)
     ctx.options = {"max_robots": 3, "window": (1.0, 2.0), "frames": (3, 10),
-                   "drop": (0.0, 0.5), "scenarios": (1, 2, 3)}
+                   "drop": (0.0, 0.5), "scenarios": (1, 2, 3), "crowd_robots": 5}
     res = STUDIES[name](ctx)
     payload = json.loads(json.dumps(res.payload))  # JSON-serialisable
     assert res.markdown.count("|") > 8
@@ -71,6 +74,9 @@ def test_every_study_writes_its_json_shape(name, ctx, fast_training):
         assert {r["model"] for r in rows} == {"gnn", "ego", "collective-2", "collective-3",
                                               "consensus"}
         assert all((r["acc"] is None) == (r["samples"] == 0) for r in rows)
+    if name == "crowd":  # 5 robots: 4 peers for a 3-robot model, where the rules differ
+        assert [(r["rule"], r["drop"]) for r in rows] == [("all", 0.0), ("best", 0.0),
+                                                         ("all", 0.3), ("best", 0.3)]
     if name == "errors":
         assert sum(r["samples"] for r in rows) == sum(v["samples"]
                                                       for v in payload["split"].values())
