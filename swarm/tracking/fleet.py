@@ -16,15 +16,23 @@ reports name the same worker alike:
    into 0..2^31-1, born at this frame.
 4. **Let go.** One id on two workers (a robot adopted it for a worker walking close to the
    one it named, or two tracks swapped where same-dressed workers met): when another robot's
-   fresh report of our id X does not fit our track for ``conflict_frames`` frames running,
-   the robot that has carried X for the shorter time (later ``since``; the larger robot id on
-   a tie) gives X up and re-runs step 2 for that track, X excluded for a while.
+   fresh report of our id X does not fit our track, or is confidently paired with another of
+   our tracks (below), for ``conflict_frames`` frames running, the robot that has carried X
+   for the shorter time (later ``since``; the larger robot id on a tie) gives X up and re-runs
+   step 2 for that track, X excluded for a while.
 5. **Merge.** Two robots that first see a worker in the same frame mint two ids for one
-   worker. When another robot's fresh report of id Y sits on our track of id X for
-   ``merge_frames`` frames running, Y is older than X (born earlier; the smaller id on a tie),
-   no other own track holds Y, and that robot does not report X as well in the same frame
-   (then they are two workers), the track switches to Y. The holder of the older id never
-   moves, so the two converge on it.
+   worker. When another robot's fresh report of id Y is confidently paired with our track of
+   id X for ``merge_frames`` frames running, close to it, Y is older than X (born earlier;
+   the smaller id on a tie), no other own track holds Y, and that robot does not report X as
+   well in the same frame (then they are two workers), the track switches to Y. The holder
+   of the older id never moves, so the two converge on it.
+
+**Pairing.** Rules 4 and 5 compare our tracks with another robot's reports of one frame *as
+a whole*: a Hungarian assignment of our named tracks to that robot's latest fresh reports,
+where a track or a report may also stay unpaired at ``pair_miss_nats``. A pair is confident
+when the best assignment without it costs at least ``ambiguity_nats`` more. Two
+same-dressed workers a metre apart each fit either report on their own; together, only one
+pairing of the two with the two fits well, which is what a per-track comparison misses.
 
 The id survives the robot that minted it: it is just a number that every robot holding a
 track of that worker keeps reporting.
@@ -102,10 +110,15 @@ class FleetConfig:
     # and how long the id stays out of that track's reach afterwards.
     conflict_frames: int = 2
     cooldown_frames: int = 20
+    # Pairing our tracks with another robot's reports (rules 4 and 5): the cost of leaving a
+    # track or a report unpaired (nats; a fit costs up to ~15 at the gate, a typical one 2-6).
+    pair_miss_nats: float = 10.0
 
     def __post_init__(self) -> None:
         if self.dt_s <= 0 or self.memory_s <= 0 or self.merge_frames < 1:
             raise ValueError("dt_s and memory_s must be positive, merge_frames >= 1")
+        if self.pair_miss_nats <= 0 or self.ambiguity_nats < 0:
+            raise ValueError("pair_miss_nats must be positive, ambiguity_nats >= 0")
 
 
 @dataclass
@@ -123,6 +136,36 @@ class _Entry:
             if best is None or (rep.frame, -rep.std_m) > (best.frame, -best.std_m):
                 best = rep
         return best
+
+
+class _Pairing:
+    """Our named tracks paired with one other robot's reports of one frame.
+
+    ``cost`` is the (tracks + reports) x (reports + tracks) assignment matrix (``_fits`` in the
+    top-left block, the cost of leaving a track or a report unpaired on the side blocks'
+    diagonals); ``pairs`` {own track id: report} is its optimal assignment. A pair is *sure*
+    when the best assignment without it costs at least ``margin`` more: computed only for
+    the pairs a rule asks about (most frames ask about none).
+    """
+
+    def __init__(self, cost: np.ndarray, track_ids: list[int], reports: list[TrackReport],
+                 margin: float) -> None:
+        self.cost, self.margin = cost, margin
+        rows, cols = linear_sum_assignment(cost)
+        self.best = float(cost[rows, cols].sum())
+        n, m = len(track_ids), len(reports)
+        self._cell = {track_ids[i]: (i, j) for i, j in zip(rows.tolist(), cols.tolist(),
+                                                            strict=True) if i < n and j < m}
+        self.pairs = {tid: reports[j] for tid, (_, j) in self._cell.items()}
+        self._sure: dict[int, bool] = {}
+
+    def sure(self, track_id: int) -> bool:
+        if track_id not in self._sure:
+            alt = self.cost.copy()
+            alt[self._cell[track_id]] = _FORBIDDEN
+            rows, cols = linear_sum_assignment(alt)
+            self._sure[track_id] = float(alt[rows, cols].sum()) >= self.best + self.margin
+        return self._sure[track_id]
 
 
 def mint_id(robot: str, frame: int, track: int, salt: int = 0) -> int:
@@ -208,8 +251,8 @@ class FleetIds:
         self.held = {k: v for k, v in self.held.items() if k in alive_ids}
         self.since = {k: v for k, v in self.since.items() if k in self.held}
         self._cooldown = {k: f for k, f in self._cooldown.items() if f > frame}
-        released = self._release_conflicts(frame, matched)
-        renames = self._merge(frame, matched)
+        released = self._release_conflicts(frame, matched, self._pairings(frame, matched))
+        renames = self._merge(frame, matched, self._pairings(frame, matched))
         new = [t for t in matched if t.id not in self.held]
         if new:
             self._adopt_or_mint(frame, new)
@@ -226,7 +269,43 @@ class FleetIds:
             reports.append(rep)
         return ids, renames, reports
 
-    def _merge(self, frame: int, matched: Sequence[Track]) -> dict[int, int]:
+    def _pairings(self, frame: int, matched: Sequence[Track]) -> dict[str, _Pairing]:
+        """Per other robot, our named tracks paired with its reports of its latest fresh
+        frame (see :class:`_Pairing`)."""
+        cfg = self.cfg
+        tracks = [t for t in matched if t.id in self.held]
+        by_robot: dict[str, list[TrackReport]] = {}
+        for e in self.entries.values():
+            if e.alias is not None:
+                continue
+            for r, rep in e.reports.items():
+                if r != self.robot and rep.frame >= frame - cfg.merge_age_frames:
+                    by_robot.setdefault(r, []).append(rep)
+        out: dict[str, _Pairing] = {}
+        if not tracks:
+            return out
+        n, miss = len(tracks), cfg.pair_miss_nats
+        for r in sorted(by_robot):
+            last = max(p.frame for p in by_robot[r])
+            reps = sorted((p for p in by_robot[r] if p.frame == last), key=lambda p: p.human)
+            m = len(reps)
+            # (tracks + reports) x (reports + tracks): the top-left block pairs, the diagonals
+            # of the two side blocks leave a track or a report unpaired, the rest is free.
+            c = np.full((n + m, m + n), _FORBIDDEN)
+            for i, t in enumerate(tracks):
+                for j, p in enumerate(reps):
+                    f = self._fits(t, p, frame)
+                    if f is not None:
+                        c[i, j] = f
+                c[i, m + i] = miss
+            for j in range(m):
+                c[n + j, j] = miss
+            c[n:, m:] = 0.0
+            out[r] = _Pairing(c, [t.id for t in tracks], reps, cfg.ambiguity_nats)
+        return out
+
+    def _merge(self, frame: int, matched: Sequence[Track],
+               pairings: dict[str, _Pairing]) -> dict[int, int]:
         cfg = self.cfg
         renames: dict[int, int] = {}
         runs: dict[tuple[int, int], int] = {}
@@ -237,32 +316,25 @@ class FleetIds:
                 continue
             ex = self.entries.get(x)
             bx = ex.born if ex is not None else frame
-            # What the other robots' fresh reports say our track could be, id by id.
-            fits: dict[int, tuple[float, bool]] = {}  # id -> (cost, close enough to merge)
-            for y, ey in self.entries.items():
-                if y == x or ey.alias is not None:
+            for r, pairing in pairings.items():
+                rep = pairing.pairs.get(t.id)
+                if rep is None:
                     continue
-                for r, rep in ey.reports.items():
-                    if r == self.robot or rep.frame < frame - cfg.merge_age_frames:
-                        continue
-                    # That robot also reports x in the same frame: two workers, not one.
-                    rx = ex.reports.get(r) if ex is not None else None
-                    if rx is not None and rx.frame == rep.frame:
-                        continue
-                    c = self._fits(t, rep, frame)
-                    if c is None:
-                        continue
-                    close = math.dist(self._predict(rep, frame)[0], t.xy) <= cfg.merge_dist_m
-                    if y not in fits or c < fits[y][0]:
-                        fits[y] = (c, close)
-            ok = [(c, y) for y, (c, close) in fits.items()
-                  if close and y not in held_now and (self.entries[y].born, y) < (bx, x)]
-            for c, y in ok:
-                # Unambiguous only: no id of another worker (one of ours, or one a robot
-                # reports beside y) explains the track nearly as well.
-                if all(c2 >= c + cfg.ambiguity_nats for y2, (c2, _) in fits.items()
-                       if y2 != y and (y2 in held_now or self._co_reported(y, y2))):
-                    runs[(t.id, y)] = self._merge_runs.get((t.id, y), 0) + 1
+                y = rep.human
+                ey = self.entries.get(y)
+                if y == x or y in held_now or ey is None or ey.alias is not None:
+                    continue
+                if (ey.born, y) >= (bx, x):
+                    continue  # the other robot moves to ours, not we to its
+                # That robot also reports x in the same frame: two workers, not one.
+                rx = ex.reports.get(r) if ex is not None else None
+                if rx is not None and rx.frame == rep.frame:
+                    continue
+                if math.dist(self._predict(rep, frame)[0], t.xy) > cfg.merge_dist_m:
+                    continue
+                if not pairing.sure(t.id):
+                    continue
+                runs[(t.id, y)] = self._merge_runs.get((t.id, y), 0) + 1
             best = [(self.entries[y].born, y) for (tid, y), n in runs.items()
                     if tid == t.id and n >= cfg.merge_frames]
             if best:
@@ -280,7 +352,8 @@ class FleetIds:
         self._merge_runs = {k: n for k, n in runs.items() if k[1] not in renames.values()}
         return renames
 
-    def _release_conflicts(self, frame: int, matched: Sequence[Track]) -> dict[int, int]:
+    def _release_conflicts(self, frame: int, matched: Sequence[Track],
+                           pairings: dict[str, _Pairing]) -> dict[int, int]:
         """Give up ids that a robot with the longer claim reports elsewhere; {track: id}."""
         cfg = self.cfg
         runs: dict[tuple[int, str], int] = {}
@@ -294,7 +367,12 @@ class FleetIds:
             for r, rep in e.reports.items():
                 if r == self.robot or rep.frame < frame - cfg.merge_age_frames:
                     continue
-                if self._fits(t, rep, frame) is not None:
+                # Elsewhere: it does not fit our track, or it is confidently another one's.
+                pairing = pairings.get(r)
+                elsewhere = self._fits(t, rep, frame) is None or (pairing is not None and any(
+                    tid != t.id and p.human == x and pairing.sure(tid)
+                    for tid, p in pairing.pairs.items()))
+                if not elsewhere:
                     continue
                 n = runs[(t.id, r)] = self._conflict_runs.get((t.id, r), 0) + 1
                 if n >= cfg.conflict_frames and mine > (rep.since, r):

@@ -120,3 +120,14 @@ def test_the_robots_agree_with_30_percent_of_the_reports_lost():
     one_id_each(run, [a, b, c], settle=10)
     assert run.agreement(settle=10) == 1.0
     assert run.agreement() >= 0.98
+
+
+def test_two_workers_dressed_alike_side_by_side_seen_first_at_once_end_with_one_name_each():
+    # Both robots see both workers from the first frame, so each mints two ids. Each worker
+    # fits either of the other robot's two reports on its own (0.8 m apart, ~0.4 m of error):
+    # only pairing the two tracks with the two reports together tells which merge is which.
+    a = Worker(1, line((3.0, 5.6), (9.0, 5.6), 80), GREY)
+    b = Worker(2, line((3.0, 6.4), (9.0, 6.4), 80), GREY)
+    run = run_scene(ROBOTS[2:], [a, b], 90, seed=9)
+    one_id_each(run, [a, b], settle=10)
+    assert run.agreement(settle=10) == 1.0
