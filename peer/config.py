@@ -6,10 +6,10 @@ import re
 from dataclasses import dataclass
 
 from codec import ID_PATTERN
+from swarm.detector_spec import parse_detector
 
 # Robot and fleet ids become single key-expression chunks (the codec's ID_PATTERN).
 _ID = re.compile(ID_PATTERN)
-DETECTORS = ("geometric", "pixels")
 IDENTITY_MODES = ("track", "frame")
 
 
@@ -48,8 +48,9 @@ class PeerConfig:
     log_rate_per_s: float = 1.0
     # Torch threads for inference: several peers share a small machine.
     torch_threads: int = 1
-    # The detector that produces this robot's frames ("geometric" | "pixels"): the peer does no
-    # detection itself, it picks the bank trained for those detections (docs/camera.md).
+    # The detector that produces this robot's frames ("geometric" | "pixels" |
+    # "onnx:MODEL.onnx[,CLASSES.json]", swarm/detector_spec.py): the peer picks the bank
+    # trained for its kind of detections (docs/camera.md, docs/detectors.md).
     detector: str = "geometric"
     # Who is who (peer/worker_ids.py): "track" names the frame's persons with the robot's own
     # tracker and the fleet ids the robots agree on; "frame" trusts the frame's `track` ids
@@ -89,8 +90,7 @@ class PeerConfig:
             raise ValueError("torch_threads must be >= 1")
         if self.identity not in IDENTITY_MODES:
             raise ValueError(f"identity must be one of {IDENTITY_MODES}, got {self.identity!r}")
-        if self.detector not in DETECTORS:
-            raise ValueError(f"--detector must be one of {DETECTORS}, got {self.detector!r}")
+        parse_detector(self.detector)  # InputError naming the flag
 
     @property
     def deadline_s(self) -> float:

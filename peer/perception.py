@@ -63,7 +63,11 @@ class RuntimePerception:
         import torch
 
         from swarm.bundle import BANK_VERSION, ModelBank, detector_weights_path
+        from swarm.detector_spec import detector_kind
         from swarm.runtime import RobotPerception
+
+        # "onnx:MODEL.onnx" picks the onnx bank: one bank per kind of detections.
+        kind = detector_kind(detector)
 
         torch.set_num_threads(max(1, int(torch_threads)))
         # An explicit bank wins; else the bank trained for the detector that feeds this robot
@@ -72,11 +76,11 @@ class RuntimePerception:
         if weights:
             path = Path(weights)
         else:
-            path, own = detector_weights_path(detector)
-            if not own and detector != "geometric":
+            path, own = detector_weights_path(kind)
+            if not own and kind != "geometric":
                 log.warning("%s: no bank trained for the %s detector at %s; using %s "
-                            "(trained on geometric detections)", robot, detector,
-                            path.with_name(f"{detector}.pt"), path.name)
+                            "(trained on geometric detections)", robot, kind,
+                            path.with_name(f"{kind}.pt"), path.name)
         self.bank = ModelBank.load(path)
         self.rp = RobotPerception(self.bank, robot)
         digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
@@ -87,7 +91,7 @@ class RuntimePerception:
             "detector": detector,
             # Whether the bank was picked for that detector (False: the default-bank fallback;
             # an explicit --weights counts as chosen for it).
-            "detector_bank": own or detector == "geometric",
+            "detector_bank": own or kind == "geometric",
             "sha256": digest,
             "n_max": int(self.bank.config.n_max),
             "extractor": self.bank.config.extractor,

@@ -123,7 +123,8 @@ class BridgeConfig:
     wait_robots: int = 0
     wait_s: float = 30.0
     # What turns the world into detections, and the camera damage (docs/camera.md):
-    # "geometric" or "pixels"; blur and noise only with "pixels"; degrade_robots () = all.
+    # "geometric", "pixels" or "onnx:MODEL.onnx[,CLASSES.json]" (docs/detectors.md); blur and
+    # noise only with an image detector; degrade_robots () = all.
     detector: str = "geometric"
     blur_kernel_px: int = 0
     noise_std_8bit: float = 0.0

@@ -11,6 +11,7 @@ from sim_bridge.detector import DetectorConfig
 from sim_bridge.world import FPS, World, WorldFrame
 from swarm.classes import NUM_KEYPOINTS
 from swarm.data.episode import Episode
+from swarm.detector_spec import detector_kind
 
 if TYPE_CHECKING:
     from sim_bridge.degrade import DegradeConfig
@@ -28,9 +29,10 @@ class EpisodeSpec:
     layout: str = "default"
     # Image-quality knob of the geometric detector (1 = clean).
     quality: float = 1.0
-    # "geometric" (default) or "pixels": detection from rendered camera images (docs/camera.md)
+    # "geometric" (default), "pixels" (detection from rendered camera images, docs/camera.md)
+    # or "onnx:MODEL.onnx[,CLASSES.json]" (the user's YOLO export on them, docs/detectors.md).
     detector: str = "geometric"
-    # Camera damage for the pixel detector: Gaussian blur kernel (odd px, 0 = none) and white
+    # Camera damage for the image detectors: Gaussian blur kernel (odd px, 0 = none) and white
     # noise standard deviation in 8-bit intensity units.
     blur_kernel_px: int = 0
     noise_std_8bit: float = 0.0
@@ -52,9 +54,8 @@ class EpisodeSpec:
         if not (self.pose_noise_m >= 0 and self.pose_noise_deg >= 0):
             raise ValueError(f"pose noise must be >= 0, got {self.pose_noise_m} m, "
                              f"{self.pose_noise_deg} deg")
-        if self.detector not in ("geometric", "pixels"):
-            raise ValueError(f"detector must be 'geometric' or 'pixels', got {self.detector!r}")
-        if self.detector == "geometric" and (self.blur_kernel_px or self.noise_std_8bit):
+        kind = detector_kind(self.detector)
+        if kind == "geometric" and (self.blur_kernel_px or self.noise_std_8bit):
             raise ValueError("blur and noise damage camera images: use detector='pixels' "
                              "(the geometric detector has the quality knob)")
         object.__setattr__(self, "degrade_robots", tuple(str(r) for r in self.degrade_robots))
@@ -80,8 +81,8 @@ class EpisodeSpec:
                 render = RenderConfig()
             return World(self.scenario, self.robots, self.humans, self.layout,
                          DetectorConfig(quality=self.quality), render=render, **self._who())
-        return World(self.scenario, self.robots, self.humans, self.layout, detector="pixels",
-                     degrade=self.damage(), **self._who())
+        return World(self.scenario, self.robots, self.humans, self.layout,
+                     detector=self.detector, degrade=self.damage(), **self._who())
 
     def _who(self) -> dict:
         return {"ids": self.ids, "pose_noise": self.pose_noise, "same_clothes": self.same_clothes}

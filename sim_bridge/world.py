@@ -5,10 +5,12 @@
 random generator through ``np.random.SeedSequence``: workers, robots and each robot's detector
 draw from their own streams, so adding a robot does not change what the workers do.
 
-Two detectors: ``"geometric"`` (default, ``sim_bridge.detector``) works on the world itself;
+Three detectors: ``"geometric"`` (default, ``sim_bridge.detector``) works on the world itself;
 ``"pixels"`` renders every robot's camera image (``render``), damages it (``degrade``) and
-detects from the image alone (``sim_bridge.pixels``, docs/camera.md). Rendering draws from its
-own seed streams, spawned after the others, so the geometric output of a seed never changes.
+detects from the image alone (``sim_bridge.pixels``, docs/camera.md); ``"onnx:MODEL.onnx"``
+runs the user's YOLO export on the same images (``sim_bridge.yolo``, docs/detectors.md).
+Rendering draws from its own seed streams, spawned after the others, so the geometric output of
+a seed never changes.
 
 Identity and pose (docs/world.md, "Identity and pose"): with ``ids="anonymous"`` (default) a
 frame's person detections carry frame-local ids only (``sim_bridge.identity``); ``"oracle"``
@@ -37,16 +39,20 @@ from sim_bridge.planner import OccupancyGrid
 from sim_bridge.pose_noise import PoseNoise
 from sim_bridge.robots import DEFAULT_CAMERA, ROBOT_HEIGHT_M, ROBOT_RADIUS_M, Robot
 from sim_bridge.scenarios import ScenarioConfig, scenario_config
+from swarm.detector_spec import DetectorSpec, parse_detector
 from swarm.observation import FrameObservation
 
 if TYPE_CHECKING:
     from sim_bridge.degrade import DegradeConfig
+    from sim_bridge.pixels.detector import PixelDetector
     from sim_bridge.pixels.model import PixelModel
     from sim_bridge.render import RenderConfig
+    from sim_bridge.yolo.detector import OnnxDetector
+
+    ImageDetector = PixelDetector | OnnxDetector
 
 log = logging.getLogger(__name__)
 
-DETECTORS = ("geometric", "pixels")
 IDS = ("anonymous", "oracle")
 # The one colour everybody wears in a same-clothes world (CLOTHING_COLORS index: blue).
 SAME_CLOTHING = 2
@@ -79,9 +85,10 @@ class WorldFrame:
 class World:
     """One factory floor with ``num_robots`` robots and ``num_humans`` workers.
 
-    ``detector`` is a ``DetectorConfig`` (geometric detector), or the name ``"geometric"`` or
-    ``"pixels"``. ``render`` (a ``RenderConfig``) makes the world draw camera images even for
-    the geometric detector (to save them); ``degrade`` damages them, every camera alike or per
+    ``detector`` is a ``DetectorConfig`` (geometric detector), or a ``--detector`` value:
+    ``"geometric"``, ``"pixels"`` or ``"onnx:MODEL.onnx[,CLASSES.json]"``. ``render`` (a
+    ``RenderConfig``) makes the world draw camera images even for the geometric detector (to
+    save them); ``degrade`` damages them, every camera alike or per
     robot id (``{"r1": DegradeConfig(...)}``, the others clean); ``pixel_model`` is the fitted
     pixel detector (default: the shipped one).
 
@@ -115,10 +122,10 @@ class World:
             raise ValueError(f"1..8 humans, asked for {num_humans}")
         self.num_robots = num_robots
         self.num_humans = num_humans
+        self.detector_spec = DetectorSpec("geometric")
         if isinstance(detector, str):
-            if detector not in DETECTORS:
-                raise ValueError(f"detector must be one of {DETECTORS}, got {detector!r}")
-            self.detector_kind = detector
+            self.detector_spec = parse_detector(detector)
+            self.detector_kind = self.detector_spec.kind
             self.detector_cfg = DetectorConfig()
         else:
             self.detector_kind = "geometric"
@@ -144,8 +151,9 @@ class World:
             [-1] * len(walls) + list(range(len(self.layout.objects))))
         self.detector = GeometricDetector(self.layout.objects, self.detector_cfg, num_humans)
         self.rig = None
-        self.pixel_detector = None
-        if render is not None or self.detector_kind == "pixels":
+        # The detector on the camera images (pixels or onnx), None for the geometric one.
+        self.pixel_detector: ImageDetector | None = None
+        if render is not None or self.detector_spec.needs_images:
             self._build_camera_path(render, degrade, pixel_model)
         self.robot_ids = [r.id for r in self.layout.robots[:num_robots]]
         if isinstance(degrade, Mapping):
@@ -213,10 +221,17 @@ class World:
         states = [h.state() for h in self.humans]
         t = self.frame * DT_S
         self._last_states = states
-        images = None if self.rig is None else self.rig.capture(self.robots, states).images
+        # An ONNX model's person rows are anonymous: the instance masks say who they are.
+        onnx = self.detector_kind == "onnx"
+        cap = None if self.rig is None else self.rig.capture(self.robots, states, onnx)
+        images = None if cap is None else cap.images
         if self.pixel_detector is not None and images is not None:
             obs = [self.pixel_detector.detect(r.id, self.frame, t, r.pose, self.rig.camera, img)
                    for r, img in zip(self.robots, images, strict=True)]
+            if onnx:
+                from sim_bridge.yolo.truth import label_persons
+
+                obs = [label_persons(o, v) for o, v in zip(obs, cap.views, strict=True)]
         else:
             obs = self.geometric_observations()
         if images is not None:
@@ -276,6 +291,10 @@ class World:
             model = pixel_model if not isinstance(pixel_model, str | Path | None) \
                 else load_model(pixel_model)
             self.pixel_detector = PixelDetector(model, self.num_humans)
+        elif self.detector_kind == "onnx":
+            from sim_bridge.yolo.detector import OnnxDetector
+
+            self.pixel_detector = OnnxDetector.from_spec(self.detector_spec, self.num_humans)
 
 
 def _streams(ss: np.random.SeedSequence) -> list[np.random.SeedSequence]:

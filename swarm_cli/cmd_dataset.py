@@ -8,6 +8,7 @@ import logging
 import sys
 from pathlib import Path
 
+from swarm.detector_spec import SPEC_HELP
 from swarm_cli.world_args import add_world_args, world_options
 
 log = logging.getLogger(__name__)
@@ -26,13 +27,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--layout", default="default", help="shipped layout name or a JSON path")
     p.add_argument("--quality", type=float, default=1.0,
                    help="geometric detector image quality in (0, 1]; 1 is a clean image")
-    p.add_argument("--detector", choices=("geometric", "pixels"), default="geometric",
-                   help="geometric: detections from the world (default); pixels: rendered "
-                        "camera images and detection from the image alone (docs/camera.md)")
+    p.add_argument("--detector", default="geometric", metavar="DETECTOR",
+                   help=f"{SPEC_HELP}. geometric: detections from the world (default); pixels: "
+                        "rendered camera images and detection from the image alone "
+                        "(docs/camera.md); onnx: your YOLO export on those images")
     p.add_argument("--blur", type=int, default=0, metavar="K",
-                   help="with --detector pixels: Gaussian blur kernel, odd px (0 = none)")
+                   help="with an image detector: Gaussian blur kernel, odd px (0 = none)")
     p.add_argument("--noise", type=float, default=0.0, metavar="S",
-                   help="with --detector pixels: white noise std, 8-bit intensity units")
+                   help="with an image detector: white noise std, 8-bit intensity units")
     add_world_args(p, ids_help="; recorded in dataset.json: episodes are always keyed by the "
                                "true worker, with the pose noise given")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default 2)")
@@ -64,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
                            seconds=args.seconds, layout=args.layout, quality=args.quality,
                            detector=args.detector, blur_kernel_px=args.blur,
                            noise_std_8bit=args.noise, **world_options(args).kwargs())
-        if spec.detector == "pixels":
+        if spec.detector != "geometric":
             from sim_bridge.degrade import DegradeConfig
 
             DegradeConfig(blur_kernel_px=args.blur, noise_std_8bit=args.noise)

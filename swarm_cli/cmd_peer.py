@@ -11,6 +11,7 @@ from typing import Any
 
 from peer.fleet.runtime import add_secure_arg
 from peer.zenoh_args import add_zenoh_args
+from swarm.detector_spec import SPEC_HELP
 from swarm_cli.errors import usage_error
 from swarm_cli.signals import stop_on_signals
 
@@ -53,10 +54,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--late-frames", type=int, default=2, metavar="N",
                    help="drop own frames (and rounds) more than N frames behind the newest "
                         "one received, undecided, counted late (default: %(default)s)")
-    p.add_argument("--detector", choices=("geometric", "pixels"), default="geometric",
-                   help="the detector feeding this robot's frames: selects the bank "
-                        "swarm/weights/<detector>.pt when one exists (else default.pt, with "
-                        "a warning); reported in the info JSON")
+    p.add_argument("--detector", default="geometric", metavar="DETECTOR",
+                   help=f"the detector feeding this robot's frames ({SPEC_HELP}): selects the "
+                        "bank swarm/weights/<geometric|pixels|onnx>.pt when one exists (else "
+                        "default.pt, with a warning); reported in the info JSON")
     add_secure_arg(p, "a robot")
     add_zenoh_args(p)
     p.set_defaults(func=run)
