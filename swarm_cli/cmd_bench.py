@@ -79,11 +79,21 @@ def measure_tracking(args: argparse.Namespace) -> dict[str, Any]:
     return res
 
 
+def measure_onnx(args: argparse.Namespace) -> dict[str, Any]:
+    """The ONNX detector per camera image: letterbox, model, decode + NMS (docs/detectors.md);
+    on a generated 640-input model unless --onnx-model names a real export."""
+    from sim_bridge.yolo.bench import bench_onnx
+
+    return bench_onnx(args.onnx_model, args.onnx_classes, frames=args.onnx_frames,
+                      seed=args.seed, threads=args.threads)
+
+
 # Name -> measurement. Keys of the JSON; extend with more functions of the same signature.
 MEASUREMENTS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "frame_compute_us": measure_frame_compute,
     "camera_us": measure_camera,
     "tracking_us": measure_tracking,
+    "onnx_detect_us": measure_onnx,
 }
 
 # The network part (codec_us, e2e_ms, zenoh_rtt_ms) lives in peer/bench_net.py.
@@ -109,6 +119,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="camera_us: world frames rendered and detected (x --robots)")
     p.add_argument("--tracking-frames", type=int, default=300,
                    help="tracking_us: world frames replayed (x --robots robot-frames)")
+    p.add_argument("--onnx-model", default=None, metavar="MODEL.onnx",
+                   help="onnx_detect_us: time this YOLO export (default: a generated one)")
+    p.add_argument("--onnx-classes", default=None, metavar="CLASSES.json",
+                   help="onnx_detect_us: its class map (docs/detectors.md)")
+    p.add_argument("--onnx-frames", type=int, default=20,
+                   help="onnx_detect_us: world frames rendered and detected (x 2 robots)")
     p.add_argument("--secure", action="store_true",
                    help="frame-to-decision latency over plain tcp and over mutual TLS with "
                         f"access control in the same run ({', '.join(SECURE_DEFAULT)}; a "
@@ -145,6 +161,12 @@ def run(args: argparse.Namespace) -> int:
               f"{tls['tcp_ms']['p99']} ms; mutual TLS p50 {tls['tls_ms']['p50']} ms / p99 "
               f"{tls['tls_ms']['p99']} ms: ratio p50 {tls['ratio_p50']}, p99 "
               f"{tls['ratio_p99']}")
+    onnx = results.get("onnx_detect_us")
+    if isinstance(onnx, dict) and "p50" in onnx:
+        print(f"\nonnx detector ({onnx['model']}, {onnx['task']}, input "
+              f"{onnx['input_px'][1]}x{onnx['input_px'][0]}, {onnx['image_px'][0]}x"
+              f"{onnx['image_px'][1]} images, {onnx['threads']} thread(s)): p50 "
+              f"{onnx['p50'] / 1e3:.1f} ms, p99 {onnx['p99'] / 1e3:.1f} ms per image")
     cam = results.get("camera_us")
     if isinstance(cam, dict) and "tick_budget_us" in cam:
         tick = cam["stages"][f"tick_{cam['robots']}_robots"]

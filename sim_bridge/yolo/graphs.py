@@ -38,8 +38,10 @@ def constant_model(output: np.ndarray, input_hw: tuple[int, int] = (640, 640),
 
 
 def conv_model(num_classes: int = 80, input_px: int = 640, seed: int = 0,
-               pose: bool = False) -> onnx.ModelProto:
-    """A small random conv net with YOLO's strides 8 / 16 / 32 and output [1, 4 + C, N]."""
+               pose: bool = False, class_bias: float = 0.0) -> onnx.ModelProto:
+    """A small random conv net with YOLO's strides 8 / 16 / 32 and output [1, 4 + C, N]:
+    sigmoid outputs, box channels scaled to input pixels, class logits shifted by
+    ``class_bias`` (a negative one makes most anchors score near 0, as a trained model's do)."""
     rng = np.random.default_rng(seed)
     channels = 4 + num_classes + (51 if pose else 0)
     nodes, inits = [], []
@@ -59,10 +61,11 @@ def conv_model(num_classes: int = 80, input_px: int = 640, seed: int = 0,
     p3 = conv(x, 32, 64, 3, 2, "p3")
     p4 = conv(p3, 64, 64, 3, 2, "p4")
     p5 = conv(p4, 64, 64, 3, 2, "p5")
-    # Box channels in input pixels, scores in (0, 0.4): a few anchors pass a 0.25 threshold.
-    scale = np.r_[np.full(4, float(input_px)), np.full(num_classes, 0.4),
+    scale = np.r_[np.full(4, float(input_px)), np.ones(num_classes),
                   np.tile([float(input_px), float(input_px), 1.0], 17 if pose else 0)]
+    bias = np.r_[np.zeros(4), np.full(num_classes, class_bias), np.zeros(51 if pose else 0)]
     inits.append(numpy_helper.from_array(scale.astype(np.float32).reshape(1, -1, 1), "scale"))
+    inits.append(numpy_helper.from_array(bias.astype(np.float32).reshape(1, -1, 1), "bias"))
     inits.append(numpy_helper.from_array(np.array([1, channels, -1], np.int64), "shape"))
     flat = []
     for p in (p3, p4, p5):
@@ -72,7 +75,8 @@ def conv_model(num_classes: int = 80, input_px: int = 640, seed: int = 0,
         nodes.append(helper.make_node("Reshape", [f"{p}_h", "shape"], [f"{p}_f"]))
         flat.append(f"{p}_f")
     nodes.append(helper.make_node("Concat", flat, ["cat"], axis=2))
-    nodes.append(helper.make_node("Sigmoid", ["cat"], ["sig"]))
+    nodes.append(helper.make_node("Add", ["cat", "bias"], ["shifted"]))
+    nodes.append(helper.make_node("Sigmoid", ["shifted"], ["sig"]))
     nodes.append(helper.make_node("Mul", ["sig", "scale"], ["output0"]))
     n = sum((input_px // s) ** 2 for s in (8, 16, 32))
     graph = helper.make_graph(

@@ -210,3 +210,14 @@ def test_a_real_sized_conv_export_runs_with_8400_anchors(tmp_path):
     assert raw.shape == (84, 8400)
     obs = _detect(det)
     assert len(obs.classes) == len(obs.confs) and (obs.confs >= 0.25).all()
+
+
+def test_bench_times_every_stage_at_the_default_input(tmp_path):
+    from sim_bridge.yolo.bench import bench_onnx
+
+    r = bench_onnx(frames=1, warmup=0)
+    assert r["input_px"] == [640, 640] and r["images"] == 2 and r["classes"] == 80
+    assert set(r["stages"]) == {"letterbox", "model", "decode_nms"}
+    assert all(s["n"] == 2 and s["p50"] > 0 for s in r["stages"].values())
+    # The generated model's bias leaves a trained model's handful of candidates, not 8400.
+    assert 0 < r["kept_per_image"] < 100
