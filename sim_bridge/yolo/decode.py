@@ -53,6 +53,8 @@ class Detections:
     scores: np.ndarray        # (K,)
     model_classes: np.ndarray  # (K,) the model's class index
     keypoints: np.ndarray     # (K, 17, 3) x_px, y_px, conf; zeros for a detection model
+    # Anchors above the threshold with a NaN or infinite value, dropped (a broken model).
+    nonfinite: int = 0
 
 
 def decode(raw: np.ndarray, num_classes: int, pose: bool, lb: Letterbox,
@@ -63,7 +65,9 @@ def decode(raw: np.ndarray, num_classes: int, pose: bool, lb: Letterbox,
     scores_all = raw[BOX_CHANNELS:BOX_CHANNELS + num_classes]
     cls = np.argmax(scores_all, axis=0)
     score = scores_all[cls, np.arange(raw.shape[1])]
-    keep = np.flatnonzero(score >= conf_threshold)
+    above = score >= conf_threshold
+    finite = np.isfinite(raw).all(axis=0)
+    keep = np.flatnonzero(above & finite)
     cx, cy, bw, bh = raw[:4, keep]
     xywh = np.stack([cx - bw / 2, cy - bh / 2, bw, bh], axis=1).astype(np.float32)
     if len(keep):
@@ -88,4 +92,4 @@ def decode(raw: np.ndarray, num_classes: int, pose: bool, lb: Letterbox,
         kps[:, :, 1] = np.clip(kps[:, :, 1], 0, h - 1)
         kps[:, :, 2] = np.clip(k[:, :, 2], 0.0, 1.0)
     return Detections(boxes.astype(np.float32), score[idx].astype(np.float32),
-                      cls[idx].astype(np.int64), kps)
+                      cls[idx].astype(np.int64), kps, int((above & ~finite).sum()))

@@ -5,7 +5,7 @@ the number of workers in the scene, then ``detect(robot, frame, t_s, pose, cam, 
 ``FrameObservation``. Person rows carry frame-local ids 0..K-1 in ``tracks`` (a camera knows
 nothing of who it sees; the robot's tracker names them) and their COCO-17 keypoints when the
 model is a pose export; object rows -1. Detections of model classes the class map drops are
-counted in ``dropped``.
+counted in ``dropped``, as are detections with NaN or infinite values (never passed on).
 """
 
 from __future__ import annotations
@@ -26,6 +26,9 @@ from swarm.errors import InputError
 from swarm.observation import CameraModel, FrameObservation
 
 log = logging.getLogger(__name__)
+
+# The ``dropped`` key of detections whose values were not finite.
+NONFINITE = "(non-finite)"
 
 
 @dataclass(frozen=True)
@@ -89,6 +92,10 @@ class OnnxDetector:
             raise ValueError(f"image is {image_bgr.shape[1]}x{image_bgr.shape[0]}, camera model "
                              f"says {cam.width_px}x{cam.height_px}")
         d = self.infer(image_bgr)
+        if d.nonfinite:
+            self.dropped[NONFINITE] = self.dropped.get(NONFINITE, 0) + d.nonfinite
+            log.warning("%s frame %d: %d detections with NaN or infinite values dropped",
+                        robot, frame, d.nonfinite)
         swarm_cls = self.class_map[d.model_classes]
         for c in d.model_classes[swarm_cls < 0]:
             name = self.model.names[int(c)]

@@ -221,3 +221,14 @@ def test_bench_times_every_stage_at_the_default_input(tmp_path):
     assert all(s["n"] == 2 and s["p50"] > 0 for s in r["stages"].values())
     # The generated model's bias leaves a trained model's handful of candidates, not 8400.
     assert 0 < r["kept_per_image"] < 100
+
+
+def test_non_finite_outputs_are_dropped_and_counted(tmp_path):
+    out = detect_output([((320, 320, 100, 200), PERSON, 0.9), ((100, 320, 50, 50), CHAIR, 0.8),
+                         ((500, 320, 50, 50), CHAIR, 0.7)])
+    out[0, 0, 1] = np.nan
+    out[0, 3, 2] = np.inf
+    det = OnnxDetector(write(tmp_path, "nan.onnx", out))
+    obs = _detect(det)
+    assert obs.classes.tolist() == [int(ObjectClass.HUMAN)] and np.isfinite(obs.boxes_px).all()
+    assert det.dropped == {"(non-finite)": 2}
