@@ -164,6 +164,9 @@ def frames_to_episode(world: World, frames: list[WorldFrame], seed: int) -> Epis
                     damage={r: [world.rig.damage_of(r).blur_kernel_px,
                                 world.rig.damage_of(r).noise_std_8bit]
                             for r in world.robot_ids})
+        if world.detector_kind == "onnx":
+            # Which export made the detections (its file name; the data set does not hold it).
+            meta.update(detector_spec=str(world.detector_spec))
     cat = np.concatenate
     return Episode(
         meta=meta, pose=pose,
