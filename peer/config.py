@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from typing import Any
 
 from codec import ID_PATTERN
 
@@ -55,6 +56,9 @@ class PeerConfig:
     # tracker and the fleet ids the robots agree on; "frame" trusts the frame's `track` ids
     # (the simulator's --ids oracle, or a detector node that already re-identifies).
     identity: str = "track"
+    # Own frames from ROS 2 topics instead of the sim's FrameMsg, and the decisions also as
+    # ROS 2 messages (peer/ros2_input.py Ros2InputConfig; None: the native frame path).
+    ros2: Any = None
 
     def __post_init__(self) -> None:
         if not valid_id(self.robot):

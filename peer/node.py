@@ -30,6 +30,7 @@ import time
 from typing import Any
 
 from codec import (
+    DecisionMsg,
     alive_key,
     alive_sub,
     embedding_sub,
@@ -80,6 +81,8 @@ class PeerNode:
         self.clash: ClashWatch | None = None
         self._snapshot = "{}"
         self._snapshot_t = 0.0
+        # ROS 2 in and out (peer/ros2_link.py), when cfg.ros2 is set.
+        self.ros2: Any = None
 
     # -- Zenoh callbacks: enqueue (or answer from the snapshot), never block -----------------
     def _put(self, q: queue.SimpleQueue, item: tuple[Any, ...]) -> None:
@@ -149,8 +152,14 @@ class PeerNode:
             liv = session.liveliness()
             entities.append(liv.declare_subscriber(alive_sub(cfg.fleet), self._on_live,
                                                    history=True))
-            entities.append(session.declare_subscriber(frame_key(cfg.fleet, cfg.robot),
-                                                       self._on_frame))
+            if cfg.ros2 is None:
+                entities.append(session.declare_subscriber(frame_key(cfg.fleet, cfg.robot),
+                                                           self._on_frame))
+            else:
+                from peer.ros2_link import Ros2Link
+
+                self.ros2 = Ros2Link(session, eng, cfg.ros2,
+                                     lambda item: self._put(self.control, item))
             for sub_key in (seen_sub(cfg.fleet), embedding_sub(cfg.fleet), vote_sub(cfg.fleet)):
                 entities.append(session.declare_subscriber(sub_key, self._on_data,
                                                            allowed_origin=remote))
@@ -186,6 +195,8 @@ class PeerNode:
                 _quiet(token.undeclare)
             for ent in reversed(entities):
                 _quiet(ent.undeclare)
+            if self.ros2 is not None:
+                _quiet(self.ros2.close)
             for pub in self._pubs.values():
                 _quiet(pub.undeclare)
             _quiet(session.close)
@@ -243,6 +254,8 @@ class PeerNode:
             self.engine.on_sample(a, b, checked=True)
         elif kind == "frame":
             self.engine.on_own_frames(self._frame_batch((a, b)))
+        elif kind == "ros2" and self.ros2 is not None:
+            self.ros2.on_sample(a, b)
         elif kind == "live":
             self.engine.on_liveliness(a, b)
         elif kind == "clash" and self.clash is not None:
@@ -310,6 +323,8 @@ class PeerNode:
                 pub.put(encode(msg))
             except Exception:
                 log.exception("%s: publishing on %s failed", self.cfg.robot, key)
+            if self.ros2 is not None and isinstance(msg, DecisionMsg):
+                self.ros2.on_decision(msg)
 
 
 def _safe_versions(eng: Engine) -> dict[str, Any]:

@@ -139,6 +139,10 @@ class BridgeConfig:
     pose_noise_m: float = 0.10
     pose_noise_deg: float = 2.0
     same_clothes: bool = False
+    # Publish every robot's frame as ROS 2 messages in rmw_zenoh's layout instead of the
+    # FrameMsg (sim_bridge/ros2_camera.py, docs/ros2.md), on this ROS domain.
+    ros2: bool = False
+    ros2_domain: int = 0
 
     def __post_init__(self) -> None:
         if not self.rate_hz > 0:  # (also NaN)
@@ -233,7 +237,12 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
     source = FrameSource(world, cfg.seed, cfg.lookahead)
     # express: each frame leaves at once instead of waiting to be batched with others.
     pubs = {r: session.declare_publisher(frame_key(cfg.fleet, r), express=True)
-            for r in world.robot_ids}
+            for r in world.robot_ids} if not cfg.ros2 else {}
+    ros2 = None
+    if cfg.ros2:
+        from sim_bridge.ros2_camera import Ros2Cameras
+
+        ros2 = Ros2Cameras(session, list(world.robot_ids), cfg.ros2_domain)
     truth_pub = session.declare_publisher(truth_key(cfg.fleet), express=True)
     if cfg.wait_robots > 0:
         alive = wait_for_robots(session, cfg.fleet, cfg.wait_robots, cfg.wait_s, stop)
@@ -255,9 +264,13 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
         wf, future = source.next()
         # Build the messages first so that the robots' frames leave back to back; each
         # frame's ts is taken just before its own encoding and publication.
-        msgs = [frame_msg(obs, ts=0.0) for obs in wf.observations]
-        for m in msgs:
-            put_with_source(pubs[m.robot], encode(m, ts=time.time()), k)
+        if ros2 is not None:
+            for obs in wf.observations:
+                ros2.publish(obs, k)
+        else:
+            msgs = [frame_msg(obs, ts=0.0) for obs in wf.observations]
+            for m in msgs:
+                put_with_source(pubs[m.robot], encode(m, ts=time.time()), k)
         views = truth_views([o.robot for o in wf.observations], wf.det_truth)
         truth_pub.put(encode(truth_msg(wf.frame, wf.humans, future, views=views)))
         published += 1
@@ -269,6 +282,8 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
     stop.wait(0.3)
     for p in [*pubs.values(), truth_pub]:
         p.undeclare()
+    if ros2 is not None:
+        ros2.close()
     if saver is not None:
         log.info("sim: wrote %d camera images under %s", saver.written, cfg.save_images_dir)
     return published

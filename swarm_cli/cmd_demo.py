@@ -50,6 +50,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "(for swarm plot timeline)")
     p.add_argument("--peer-arg", action="append", default=[], metavar="ARG",
                    help="extra argument for every peer, e.g. --peer-arg=--deadline-ms=60")
+    p.add_argument("--ros2", action="store_true",
+                   help="the whole chain in ROS 2 form (docs/ros2.md): the sim publishes "
+                        "rmw_zenoh topics, every peer reads them and publishes WorkerIntent")
+    p.add_argument("--ros2-input", choices=("detections", "images"), default="detections",
+                   help="with --ros2: the peers read the sim's detections, or its images and "
+                        "detect themselves (implies --detector pixels)")
     # Passed on to the sim bridge (the detector also to every peer: it picks its bank).
     add_camera_args(p)
     # Anonymous by default: the peers track and name the workers themselves (--ids oracle
@@ -62,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
     from peer.launch import port_free
 
     try:
+        if args.ros2 and args.ros2_input == "images":
+            args.detector = "pixels"  # the sim renders the images the peers detect in
         cam = camera_options(args)
         world = world_options(args)
     except ValueError as exc:
@@ -236,12 +244,17 @@ def swarm_spec(args: argparse.Namespace, cam: CameraOptions, weights: str | None
     from peer.launch import SwarmSpec
 
     world = world or world_options(args)
+    ros2_peer, ros2_sim = [], []
+    if getattr(args, "ros2", False):
+        ros2_peer = ["--ros2-input", args.ros2_input, "--scene-workers", str(args.humans)]
+        ros2_sim = ["--ros2"]
     return SwarmSpec(robots=args.robots, humans=args.humans, scenario=args.scenario,
                      seconds=args.seconds, drop=args.drop, seed=args.seed, port=args.port,
                      fleet=args.fleet, weights=weights,
                      peer_args=["--detector", cam.detector, "--identity",
-                                "frame" if world.ids == "oracle" else "track", *args.peer_arg],
-                     sim_args=[*cam.argv(), *world.argv()])
+                                "frame" if world.ids == "oracle" else "track", *ros2_peer,
+                                *args.peer_arg],
+                     sim_args=[*cam.argv(), *world.argv(), *ros2_sim])
 
 
 def _open_session(connect: str, listen: str, secure: str | None = None):

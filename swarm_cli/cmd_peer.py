@@ -57,9 +57,39 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="the detector feeding this robot's frames: selects the bank "
                         "swarm/weights/<detector>.pt when one exists (else default.pt, with "
                         "a warning); reported in the info JSON")
+    g = p.add_argument_group("ROS 2 (rmw_zenoh layout, docs/ros2.md)")
+    g.add_argument("--ros2-input", choices=("detections", "images"), default=None,
+                   help="take this robot's frames from ROS 2 topics instead of the sim's "
+                        "frame message, and publish the decisions as ROS 2 messages")
+    g.add_argument("--ros2-namespace", default=None, metavar="NS",
+                   help="the robot's ROS namespace (default: /<robot>)")
+    g.add_argument("--ros2-domain", type=int, default=0, help="ROS_DOMAIN_ID (default 0)")
+    g.add_argument("--ros2-rate", type=float, default=10.0, metavar="HZ",
+                   help="frame slots: frame index = round(stamp * HZ) (default 10)")
+    g.add_argument("--ros2-tolerance-ms", type=float, default=50.0,
+                   help="largest stamp difference between a frame and its pose / CameraInfo")
+    g.add_argument("--camera-height-m", type=float, default=1.4,
+                   help="the camera's height above the floor (not in CameraInfo)")
+    g.add_argument("--camera-range-m", type=float, default=16.0,
+                   help="the detector's range (beyond it nothing is reported)")
+    g.add_argument("--scene-workers", type=int, default=1,
+                   help="workers expected in the scene (visibility's denominator)")
     add_secure_arg(p, "a robot")
     add_zenoh_args(p)
     p.set_defaults(func=run)
+
+
+def _ros2_config(args: argparse.Namespace, robot: str) -> Any:
+    if args.ros2_input is None:
+        return None
+    from peer.ros2_input import Ros2InputConfig
+
+    return Ros2InputConfig(namespace=args.ros2_namespace or f"/{robot}",
+                           domain=args.ros2_domain, input=args.ros2_input,
+                           rate_hz=args.ros2_rate, tolerance_ms=args.ros2_tolerance_ms,
+                           camera_height_m=args.camera_height_m,
+                           camera_range_m=args.camera_range_m,
+                           scene_workers=args.scene_workers)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -78,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
                          deadline_ms=args.deadline_ms, vote_deadline_ms=args.vote_deadline_ms,
                          grace_ms=args.grace_ms, late_frames=args.late_frames,
                          summary_every_s=args.summary_every, detector=args.detector,
-                         identity=args.identity)
+                         identity=args.identity, ros2=_ros2_config(args, robot))
         zconf = zenoh_config(args)
     except ValueError as exc:
         return usage_error("peer", str(exc))

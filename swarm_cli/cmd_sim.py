@@ -40,6 +40,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="with --save-images: every N-th frame only (default 10: 1 per second)")
     p.add_argument("--save-max", type=int, default=1000, metavar="N",
                    help="with --save-images: at most N images in all (default 1000)")
+    p.add_argument("--ros2", action="store_true",
+                   help="publish each robot's camera info, pose, detections (and image, with "
+                        "--detector pixels) as ROS 2 messages in rmw_zenoh's layout under "
+                        "/<robot>, instead of the frame message (docs/ros2.md)")
+    p.add_argument("--ros2-domain", type=int, default=0, help="ROS_DOMAIN_ID (default 0)")
     add_secure_arg(p, "the member sim")
     add_zenoh_args(p)
     p.set_defaults(func=run)
@@ -61,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
                            blur_kernel_px=cam.blur_kernel_px, noise_std_8bit=cam.noise_std_8bit,
                            degrade_robots=cam.degrade_robots, save_images_dir=args.save_images,
                            save_every=args.save_every, save_max=args.save_max,
+                           ros2=args.ros2, ros2_domain=args.ros2_domain,
                            **world_options(args).kwargs())
         cfg.world()  # a bad --layout or scenario fails here, before any session opens
         zconf = zenoh_config(args)

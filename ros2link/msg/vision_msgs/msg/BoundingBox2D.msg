@@ -1,0 +1,4 @@
+# vision_msgs 4.x
+vision_msgs/Pose2D center
+float64 size_x
+float64 size_y

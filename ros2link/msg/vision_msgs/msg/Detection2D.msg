@@ -1,0 +1,5 @@
+# vision_msgs 4.x
+std_msgs/Header header
+vision_msgs/ObjectHypothesisWithPose[] results
+vision_msgs/BoundingBox2D bbox
+string id
