@@ -296,6 +296,8 @@ class PeerNode:
         out = self.engine.counters()
         if self.muted:
             out["muted"] = self.muted
+        if self.ros2 is not None:
+            out["ros2"] = self.ros2.stats()
         return out
 
     def _refresh_snapshot(self) -> None:

@@ -50,5 +50,11 @@ class Ros2Link:
     def on_decision(self, msg: DecisionMsg) -> None:
         self.output.on_decision(msg)
 
+    def stats(self) -> dict[str, Any]:
+        """For the info and summary: messages taken per input topic, published per output
+        (the refusals are with the guard's, ``rejected_by_reason``)."""
+        return {"namespace": self.node.ident.namespace, "domain": self.node.ident.domain,
+                "taken": dict(sorted(self.input.taken.items())), "sent": dict(self.output.sent)}
+
     def close(self) -> None:
         self.node.close()

@@ -222,6 +222,7 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
                                "ids": world.ids,
                                "pose_noise": [world.pose_noise_m, world.pose_noise_deg],
                                "same_clothes": world.same_clothes,
+                               "ros2": args.ros2_input if args.ros2 else None,
                                "exit_codes": codes,
                                "logs": str(swarm.log_dir)})
     print()

@@ -92,6 +92,8 @@ def test_bad_ros2_input_is_counted_and_the_peer_keeps_deciding(bank_path, log_di
             assert info["rejected_by_reason"][reason] >= 1, info["rejected_by_reason"]
         assert not decided() & set(BAD), "a bad frame was decided"
         assert info["errors"] == 0
+        assert info["ros2"]["taken"]["camera/image_raw"] >= len(good) + 2  # bad ones decode
+        assert info["ros2"]["sent"]["intent"] >= len([f for f in good if f > 12])
         node.close()
         wrong.undeclare()
     finally:
