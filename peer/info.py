@@ -23,7 +23,8 @@ Any Zenoh tool can read it (``z_get -s 'swarm/default/robot/*/info'``). Keys:
                                  since_unix}: another live process holds this robot id
   muted                          (only when > 0) messages not published while yielding
   ros2                           (only with --ros2-input) {namespace, domain, taken: {topic:
-                                 n}, sent: {intent, mode}} (docs/ros2.md)
+                                 n}, sent: {intent, mode}, same_slot, backlog, lost: gaps in
+                                 the publishers' sequence numbers} (docs/ros2.md)
 """
 
 from __future__ import annotations

@@ -6,7 +6,9 @@ Under the robot's namespace it reads ``camera/camera_info`` (CameraInfo), ``pose
 (vision_msgs/Detection2DArray) or ``camera/image_raw`` (Image rgb8 / bgr8) and
 ``camera/image_raw/compressed`` (CompressedImage, JPEG), on which the peer runs its image
 detector. A frame is the detections (or image) with the CameraInfo and the pose whose header
-stamps lie within ``tolerance_ms`` of its own: a stale pose is no pose. The frame index is the
+stamps lie within ``tolerance_ms`` of its own, in whichever order they arrive; once the pose
+(or CameraInfo) stream has moved past a frame's stamp without one, the frame is refused: a
+stale pose is no pose. The frame index is the
 stamp's slot at ``rate_hz`` (robots with synchronised clocks agree on it); the publication
 time ``ts`` is the attachment's source timestamp; the source followed (peer/follow.py) is the
 publisher's gid. The result is a FrameMsg, so the rest of the peer is unchanged.
@@ -64,7 +66,13 @@ R_SIZE = "ros2_size"  # image size disagreeing with itself or with its CameraInf
 R_STALE_POSE = "ros2_stale_pose"  # no pose within the tolerance of the frame's stamp
 R_NO_CAMERA = "ros2_no_camera_info"  # no CameraInfo within the tolerance
 R_VALUE = "ros2_value"  # a field out of range (class id, negative stamp, NaN pose, ...)
-REASONS = (R_TYPE, R_CDR, R_ATTACHMENT, R_ENCODING, R_SIZE, R_STALE_POSE, R_NO_CAMERA, R_VALUE)
+R_BACKLOG = "ros2_backlog"  # frames shed while waiting for the loop (peer/ros2_link.py)
+REASONS = (R_TYPE, R_CDR, R_ATTACHMENT, R_ENCODING, R_SIZE, R_STALE_POSE, R_NO_CAMERA, R_VALUE,
+           R_BACKLOG)
+# Topics whose messages are frames (the others complete them).
+FRAME_TOPICS = (DETECTIONS_TOPIC, IMAGE_TOPIC, COMPRESSED_TOPIC)
+# Frames waiting for their pose or CameraInfo at most (then the oldest is refused).
+MAX_PENDING = 4
 
 ENCODINGS = ("rgb8", "bgr8")
 
@@ -156,8 +164,16 @@ class Ros2Input:
                                                 scene_workers=cfg.scene_workers)
         self.infos: deque[tuple[float, Any]] = deque(maxlen=32)
         self.poses: deque[tuple[float, tuple[float, float, float]]] = deque(maxlen=64)
-        self.pending: _Primary | None = None
+        # Frames waiting for their pose or CameraInfo, oldest first.
+        self.pending: list[_Primary] = []
         self.taken: dict[str, int] = {}
+        # A camera faster than the frame rate: the first message of a slot is the frame, the
+        # others of that slot are skipped (counted, not refused).
+        self.last_slot: int | None = None
+        self.same_slot = 0
+        # Gaps in a publisher's sequence numbers: messages lost on the way (not refused).
+        self._seqs: dict[tuple[str, bytes], int] = {}
+        self.lost = 0
 
     # -- samples -----------------------------------------------------------------------------
     def on_sample(self, relative: str, key: str, payload: bytes,
@@ -190,7 +206,10 @@ class Ros2Input:
         except Ros2TypeError as exc:
             raise Ros2InputError(R_CDR, f"{got.topic}: {exc}") from exc
         self.taken[relative] = self.taken.get(relative, 0) + 1
-        out: list[tuple[bytes, str | None]] = []
+        last = self._seqs.get((relative, att.gid))
+        if last is not None and att.sequence_number > last + 1:
+            self.lost += att.sequence_number - last - 1
+        self._seqs[relative, att.gid] = att.sequence_number
         if want == CAMERA_INFO:
             self.infos.append((seconds(msg.header.stamp), msg))
         elif want == POSE_STAMPED:
@@ -207,15 +226,18 @@ class Ros2Input:
             t = seconds(msg.header.stamp)
             if not (np.isfinite(t) and t >= 0):
                 raise Ros2InputError(R_VALUE, f"{got.topic}: stamp {t}")
-            if self.pending is not None:
-                self._expire(self.pending)
-            self.pending = _Primary(t, want, msg, att.gid.hex(), att.source_timestamp_ns / 1e9)
-        if self.pending is not None:
-            done = self._complete(self.pending)
-            if done is not None:
-                self.pending = None
-                out.append(done)
-        return out
+            slot = self.slot(t)
+            if slot == self.last_slot or any(self.slot(q.t) == slot for q in self.pending):
+                self.same_slot += 1
+                return []
+            self.pending.append(_Primary(t, want, msg, att.gid.hex(),
+                                         att.source_timestamp_ns / 1e9))
+            self.pending.sort(key=lambda q: q.t)
+        return self._resolve()
+
+    def slot(self, t: float) -> int:
+        """The frame index of stamp ``t`` (s)."""
+        return round(t * self.cfg.rate_hz)
 
     def _pose(self, t: float, xyyaw: tuple[float, float, float]) -> None:
         if not np.isfinite([t, *xyyaw]).all():
@@ -229,10 +251,34 @@ class Ros2Input:
             return None
         return best[1]
 
-    def _expire(self, p: _Primary) -> None:
-        """A frame that never found its pose or CameraInfo before the next one came."""
-        self.pending = None
-        if self._nearest(self.infos, p.t) is None:
+    def _resolve(self) -> list[tuple[bytes, str | None]]:
+        """Frames whose pose and CameraInfo are here are finished; those whose pose or
+        CameraInfo stream has moved past them (each stream comes in stamp order) are refused,
+        as is the oldest when more than MAX_PENDING wait."""
+        out: list[tuple[bytes, str | None]] = []
+        for p in list(self.pending):
+            info = self._nearest(self.infos, p.t)
+            pose = self._nearest(self.poses, p.t)
+            if info is not None and pose is not None:
+                self.pending.remove(p)
+                done = self._finish(p, info, pose)
+                if done is not None:
+                    out.append(done)
+                continue
+            no_camera = info is None and self._passed(self.infos, p.t)
+            if no_camera or (pose is None and self._passed(self.poses, p.t)):
+                self.pending.remove(p)
+                self._expire(p, no_camera)
+        while len(self.pending) > MAX_PENDING:
+            p = self.pending.pop(0)
+            self._expire(p, self._nearest(self.infos, p.t) is None)
+        return out
+
+    def _passed(self, items: deque, t: float) -> bool:
+        return bool(items) and max(it[0] for it in items) > t + self.cfg.tolerance_s
+
+    def _expire(self, p: _Primary, no_camera: bool) -> None:
+        if no_camera:
             self.reject(R_NO_CAMERA, "ros2 frame", f"no CameraInfo within "
                         f"{self.cfg.tolerance_ms:g} ms of {p.t:.3f}")
         else:
@@ -240,12 +286,9 @@ class Ros2Input:
             self.reject(R_STALE_POSE, "ros2 frame", f"no pose within {self.cfg.tolerance_ms:g}"
                         f" ms of {p.t:.3f} (newest pose {newest})")
 
-    def _complete(self, p: _Primary) -> tuple[bytes, str | None] | None:
-        info = self._nearest(self.infos, p.t)
-        pose = self._nearest(self.poses, p.t)
-        if info is None or pose is None:
-            return None
-        self.pending = None
+    def _finish(self, p: _Primary, info: Any,
+                pose: tuple[float, float, float]) -> tuple[bytes, str | None] | None:
+        self.last_slot = self.slot(p.t)
         try:
             obs = self._observation(p, info, np.asarray(pose, dtype=np.float64))
         except Ros2InputError as exc:
@@ -270,7 +313,7 @@ class Ros2Input:
 
     def _observation(self, p: _Primary, info: Any, pose: np.ndarray) -> FrameObservation:
         cam = self._camera(info)
-        frame = round(p.t * self.cfg.rate_hz)
+        frame = self.slot(p.t)
         if p.typename == DETECTION2D_ARRAY:
             return _from_detections(p.msg, self.robot, frame, p.t, pose, cam,
                                     self.cfg.scene_workers)

@@ -3,10 +3,11 @@ per publisher and subscription, and publishers that put CDR with rmw_zenoh's att
 
 from __future__ import annotations
 
+import itertools
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from ros2link.attachment import Attachment
@@ -16,16 +17,32 @@ from ros2link.types import serialize
 
 log = logging.getLogger(__name__)
 
+# rmw_zenoh numbers nodes and entities with one counter per context (Zenoh session): the graph
+# tells nodes apart by (zid, nid), so several nodes on one session need distinct ids.
+_IDS: dict[int, Iterator[int]] = {}
+_IDS_LOCK = threading.Lock()
+
+
+def _next_id(session: Any) -> int:
+    with _IDS_LOCK:
+        return next(_IDS.setdefault(id(session), itertools.count()))
+
 
 class Ros2Publisher:
-    def __init__(self, node: Ros2Node, eid: int, fqn: str, typename: str) -> None:
+    def __init__(self, node: Ros2Node, eid: int, fqn: str, typename: str,
+                 block: bool = False) -> None:
         self.topic, self.typename = fqn, typename
         self.key = topic_key(node.ident.domain, fqn, typename)
         self.token_key = node.ident.entity_key(eid, PUBLISHER, fqn, typename)
         self.gid = gid_of(self.token_key)
         self.seq = 0
         self._lock = threading.Lock()  # the sequence number and the put go together
-        self._pub = node.session.declare_publisher(self.key, express=True)
+        opts: dict[str, Any] = {}
+        if block:
+            import zenoh
+
+            opts["congestion_control"] = zenoh.CongestionControl.BLOCK
+        self._pub = node.session.declare_publisher(self.key, express=True, **opts)
         self._token = node.session.liveliness().declare_token(self.token_key)
 
     def put_cdr(self, payload: bytes, seq: int | None = None) -> int:
@@ -54,21 +71,20 @@ class Ros2Node:
     def __init__(self, session: Any, domain: int, namespace: str, name: str) -> None:
         self.session = session
         self.ident = NodeIdentity(int(domain), str(session.info.zid()),
-                                  check_namespace(namespace), name)
-        self._next_id = 1
+                                  check_namespace(namespace), name, nid=_next_id(session))
         self._entities: list[Any] = []
         self._token = session.liveliness().declare_token(self.ident.node_key())
 
     def _eid(self) -> int:
-        eid = self._next_id
-        self._next_id += 1
-        return eid
+        return _next_id(self.session)
 
     def fqn(self, relative: str) -> str:
         return topic_name(self.ident.namespace, relative)
 
-    def publisher(self, relative: str, typename: str) -> Ros2Publisher:
-        pub = Ros2Publisher(self, self._eid(), self.fqn(relative), typename)
+    def publisher(self, relative: str, typename: str, block: bool = False) -> Ros2Publisher:
+        """``block``: wait for room in the transmission queue rather than drop (Zenoh's
+        default for puts is to drop under congestion)."""
+        pub = Ros2Publisher(self, self._eid(), self.fqn(relative), typename, block)
         self._entities.append(pub)
         return pub
 

@@ -10,7 +10,9 @@ publishes, stamped with the frame's sensor time:
                                                   one of the detections' size (--detector
                                                   pixels)
 
-in that order, each with rmw_zenoh's attachment (sequence number = frame index + 1).
+in that order, each with rmw_zenoh's attachment (sequence number = frame index + 1). The
+publishers block rather than drop when the transmission queue is full (a 320 x 240 image is
+230 kB): the simulated camera loses nothing on its own, the loss under study is the peers'.
 """
 
 from __future__ import annotations
@@ -34,10 +36,10 @@ class Ros2Cameras:
             node = Ros2Node(session, domain, f"/{r}", NODE_NAME)
             self.nodes[r] = node
             self.pubs[r] = {
-                CAMERA_INFO: node.publisher("camera/camera_info", CAMERA_INFO),
-                POSE_STAMPED: node.publisher("pose", POSE_STAMPED),
-                DETECTION2D_ARRAY: node.publisher("detections", DETECTION2D_ARRAY),
-                IMAGE: node.publisher("camera/image_raw", IMAGE),
+                CAMERA_INFO: node.publisher("camera/camera_info", CAMERA_INFO, block=True),
+                POSE_STAMPED: node.publisher("pose", POSE_STAMPED, block=True),
+                DETECTION2D_ARRAY: node.publisher("detections", DETECTION2D_ARRAY, block=True),
+                IMAGE: node.publisher("camera/image_raw", IMAGE, block=True),
             }
 
     def publish(self, obs: Any, k: int) -> None:

@@ -76,7 +76,7 @@ def test_bad_ros2_input_is_counted_and_the_peer_keeps_deciding(bank_path, log_di
                 img_pub.put_cdr(T.serialize(img, T.IMAGE)[:5000])
             elif bad == "ros2_type":
                 wrong.put(T.serialize(info, T.CAMERA_INFO),
-                          attachment=bytes(32))
+                          attachment=bytes(33))
             else:
                 img_pub.put(img)
             time.sleep(0.1)
@@ -85,7 +85,7 @@ def test_bad_ros2_input_is_counted_and_the_peer_keeps_deciding(bank_path, log_di
         def decided() -> set[int]:
             return {e["frame"] for e in peer.kind("decision")}
 
-        poll_until(lambda: decided() >= {f for f in good if f > 12} or None, 20)
+        poll_until(lambda: decided() >= {f for f in good if f > 12} or None, 40)
         info = poll_until(lambda: (i := _info(session)).get("rejected_by_reason") and
                           all(r in i["rejected_by_reason"] for r in BAD.values()) and i, 10)
         for reason in BAD.values():

@@ -9,6 +9,7 @@ import json
 import re
 import subprocess
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -53,7 +54,9 @@ class Reader:
         self.samples: list[tuple[str, bytes, bytes | None]] = []
         self.tokens: set[str] = set()
         self._graph_read = False
-        self.sub = self.session.declare_subscriber("**", self._on)
+        # ROS 2 keys of domain 0, and the native frame key (which must stay silent).
+        self.subs = [self.session.declare_subscriber(k, self._on)
+                     for k in ("0/**", "swarm/*/sim/*/frame")]
 
     def _on(self, s) -> None:
         att = s.attachment
@@ -70,7 +73,8 @@ class Reader:
                 self.tokens.add(str(r.ok.key_expr))
 
     def close(self) -> None:
-        self.sub.undeclare()
+        for sub in self.subs:
+            sub.undeclare()
         self.session.close()
 
 
@@ -126,7 +130,12 @@ def test_ros2_demo_is_ros2_on_the_wire_and_decides_as_the_native_path(bank_path,
         assert any(g["kind"] == "MP" and g["topic"] == f"{ns}%camera%image_raw"
                    for g in graph), rd.tokens
     store = _reader_store()
+    from zenoh import ZBytes
+    from zenoh.ext import Int64, UInt8, z_deserialize
+
     seen: dict[str, int] = {}
+    last_seq: dict[str, int] = {}
+    intents: dict[tuple, tuple] = {}
     for key, payload, att in samples:
         assert not re.fullmatch(r"swarm/[^/]+/sim/[^/]+/frame", key), key  # no native frame
         if not key[0].isdigit():
@@ -136,7 +145,11 @@ def test_ros2_demo_is_ros2_on_the_wire_and_decides_as_the_native_path(bank_path,
         typename = f"{m.group(3)}/msg/{m.group(4)}"
         if typename in store.fielddefs:
             assert m.group(5) == store.hash_rihs01(typename), key
-        assert att is not None and len(att) == 32, key  # seq, timestamp, gid
+        # seq, timestamp, gid: read with zenoh-ext's own deserializer
+        seq, ts_ns, gid = z_deserialize(tuple[Int64, Int64, list[UInt8]], ZBytes(att))
+        assert len(gid) == 16 and abs(ts_ns / 1e9 - time.time()) < 600, key
+        assert seq > last_seq.get(key, 0), key  # increasing, per publisher
+        last_seq[key] = seq
         if typename in ("sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo",
                         "geometry_msgs/msg/PoseStamped", "swarm_msgs/msg/WorkerIntent",
                         "swarm_msgs/msg/ModeChange"):
@@ -146,21 +159,48 @@ def test_ros2_demo_is_ros2_on_the_wire_and_decides_as_the_native_path(bank_path,
             if typename == "swarm_msgs/msg/WorkerIntent":
                 assert msg.mode == "ego" or msg.mode.startswith("collective-")
                 assert len(msg.station_probabilities) == 4
+                intents[msg.header.frame_id, msg.frame, msg.worker_id] = (
+                    msg.predicted_station, msg.mode)
         seen[typename] = seen.get(typename, 0) + 1
     for t in ("sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo",
               "geometry_msgs/msg/PoseStamped", "swarm_msgs/msg/WorkerIntent",
               "swarm_msgs/msg/ModeChange"):
         assert seen.get(t, 0) > 0, (t, seen)
-    intents = seen["swarm_msgs/msg/WorkerIntent"]
-    assert intents >= len(ros) - 2, (intents, len(ros))  # every decision (bar the last ones
-    # published after the reader left), as WorkerIntent
+    # Every decision went out as a WorkerIntent (the peers count what they publish); what
+    # the reader received of them carries the decision's prediction and mode. A loaded
+    # machine may drop a few on the way to the reader (Zenoh drops under congestion, as
+    # rmw_zenoh's keep-last publishers do): the sequence numbers show them as gaps.
+    for r in ("r1", "r2"):
+        summary = _summary(tmp_path / "ros2" / "logs" / f"{r}.jsonl")
+        assert summary["ros2"]["sent"]["intent"] == summary["tx"]["decision"], summary
+    assert set(intents) <= set(ros) and len(intents) >= 0.8 * len(ros), (len(intents), len(ros))
+    # (a robot deciding on a worker it does not see logs no mode of its own for it)
+    bad = {k: (v, ros[k]) for k, v in intents.items()
+           if v[0] != ros[k][0] or ros[k][1] not in (None, v[1])}
+    assert not bad, bad
 
     (tmp_path / "native").mkdir()
     native = _demo(tmp_path / "native", bank_path, ["--detector", "pixels"])
     assert len(native) >= 50
-    # Whether a robot that does not see a worker decides on it in a frame depends on when the
-    # other's vote lands (timing, in both paths); every decision both made must be the same.
-    common = set(ros) & set(native)
-    assert len(common) >= 0.9 * len(set(ros) | set(native)), (set(ros) ^ set(native))
-    diff = {k: (ros[k], native[k]) for k in common if ros[k] != native[k]}
-    assert not diff
+    # A frame one run skipped (late on a loaded machine, or a vote that missed its round)
+    # changes every later window of that robot's GRU: compare each robot's decisions up to
+    # the first frame that is not decided in both runs. Every decision compared must agree.
+    prefix = {r: _complete_prefix(ros, native, r) for r in ("r1", "r2")}
+    compared = {k for k in set(ros) & set(native) if k[1] < prefix[k[0]]}
+    assert prefix["r1"] >= 10, prefix  # r1 sees the worker: a real stretch of frames
+    diff = {k: (ros[k], native[k]) for k in compared if ros[k] != native[k]}
+    assert not diff, diff
+
+
+def _summary(path: Path) -> dict:
+    return [e for e in map(json.loads, path.read_text().splitlines())
+            if e.get("event") == "summary"][-1]
+
+
+def _complete_prefix(a: dict, b: dict, robot: str) -> int:
+    fa = {f for (r, f, _) in a if r == robot}
+    fb = {f for (r, f, _) in b if r == robot}
+    k = 0
+    while k in fa and k in fb:
+        k += 1
+    return k

@@ -103,7 +103,9 @@ def test_detections_tf_and_jpeg():
     comp = T.msg_class(T.COMPRESSED_IMAGE)(header=M.header(obs.t_s, "c"), format="jpeg",
                                            data=np.frombuffer(jpg.tobytes(), np.uint8))
     assert len(feed.send(COMPRESSED_TOPIC, T.COMPRESSED_IMAGE, comp)) == 1
-    comp.format = "png"
+    comp.format, comp.header = "png", M.header(obs.t_s + 0.1, "c")  # the next slot
+    obs.t_s += 0.1
+    _camera_and_pose(feed, obs)
     assert feed.send(COMPRESSED_TOPIC, T.COMPRESSED_IMAGE, comp) == []
     assert [r[0] for r in rejects] == ["ros2_encoding"]
 
@@ -132,3 +134,22 @@ def _tf(t: float, x: float, y: float, yaw: float):
     ts = C("geometry_msgs/msg/TransformStamped")(header=M.header(t, "map"),
                                                  child_frame_id="base_link", transform=tr)
     return C(T.TF_MESSAGE)(transforms=[ts])
+
+
+def test_a_camera_faster_than_the_frame_rate_gives_one_frame_per_slot():
+    rejects: list[tuple] = []
+    inp = Ros2Input(Ros2InputConfig("/r1", input="detections"), "r1",
+                    lambda *a: rejects.append(a))
+    feed = Feed(inp)
+    obs = _frames("geometric", 1)[0].observations[0]
+    out = []
+    for dt in (0.0, 0.033, 0.066, 0.1):  # 30 Hz: slots 0, 0, 1, 1
+        t = obs.t_s + dt
+        cam = obs.camera
+        feed.send(CAMERA_INFO_TOPIC, T.CAMERA_INFO, M.camera_info_msg(
+            t, "c", cam.fx_px, cam.fy_px, cam.cx_px, cam.cy_px, cam.width_px, cam.height_px))
+        feed.send(POSE_TOPIC, T.POSE_STAMPED, M.pose_msg(t, *(float(v) for v in obs.pose)))
+        out += feed.send(DETECTIONS_TOPIC, T.DETECTION2D_ARRAY, M.detections_msg(
+            t, "c", obs.classes, obs.boxes_px, obs.confs, obs.tracks))
+    assert [decode_frame(p).frame for p, _ in out] == [0, 1] and inp.same_slot == 2
+    assert not rejects

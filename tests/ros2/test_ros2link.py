@@ -26,13 +26,14 @@ def test_topic_key_is_domain_name_dds_type_and_rihs01_hash():
         topic_key(300, "/r1/x", T.IMAGE)
 
 
-def test_attachment_is_two_int64_and_a_16_byte_gid():
+def test_attachment_is_two_int64_and_a_16_byte_gid_sequence():
     a = Attachment(7, 1_700_000_000_123_456_789, bytes(range(16)))
     raw = a.encode()
-    assert len(raw) == SIZE == 32
-    assert raw[:8] == (7).to_bytes(8, "little")
+    assert len(raw) == SIZE == 33
+    assert raw == ((7).to_bytes(8, "little") + (1_700_000_000_123_456_789).to_bytes(8, "little")
+                   + b"\x10" + bytes(range(16)))
     assert decode_attachment(raw) == a
-    for bad in (None, raw[:-1], raw + b"x"):
+    for bad in (None, raw[:-1], raw + b"x", raw[:16] + b"\x11" + raw[17:]):
         with pytest.raises(ValueError):
             decode_attachment(bad)
 
