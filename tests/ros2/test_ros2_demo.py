@@ -168,8 +168,8 @@ def test_ros2_demo_is_ros2_on_the_wire_and_decides_as_the_native_path(bank_path,
         assert seen.get(t, 0) > 0, (t, seen)
     # Every decision went out as a WorkerIntent (the peers count what they publish); what
     # the reader received of them carries the decision's prediction and mode. A loaded
-    # machine may drop a few on the way to the reader (Zenoh drops under congestion, as
-    # rmw_zenoh's keep-last publishers do): the sequence numbers show them as gaps.
+    # machine may drop a few on the way to the reader (a Zenoh put is dropped under
+    # congestion by default; the peer does not block its loop on a slow reader).
     for r in ("r1", "r2"):
         summary = _summary(tmp_path / "ros2" / "logs" / f"{r}.jsonl")
         assert summary["ros2"]["sent"]["intent"] == summary["tx"]["decision"], summary
