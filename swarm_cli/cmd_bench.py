@@ -94,6 +94,12 @@ except ImportError:  # pragma: no cover - a build without the peer package
     _NETWORK_MEASUREMENTS = {}
     SECURE_DEFAULT = SECURE_ONLY = ()
 MEASUREMENTS.update(_NETWORK_MEASUREMENTS)
+# The ROS 2 input's cost per frame (peer/bench_ros2.py, docs/ros2.md).
+try:
+    from peer.bench_ros2 import MEASUREMENTS as _ROS2_MEASUREMENTS
+except ImportError:  # pragma: no cover - a build without the peer package
+    _ROS2_MEASUREMENTS = {}
+MEASUREMENTS.update(_ROS2_MEASUREMENTS)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -109,6 +115,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="camera_us: world frames rendered and detected (x --robots)")
     p.add_argument("--tracking-frames", type=int, default=300,
                    help="tracking_us: world frames replayed (x --robots robot-frames)")
+    p.add_argument("--ros2-frames", type=int, default=30,
+                   help="ros2_input_us: frames of a one-robot pixel world fed to the input")
     p.add_argument("--secure", action="store_true",
                    help="frame-to-decision latency over plain tcp and over mutual TLS with "
                         f"access control in the same run ({', '.join(SECURE_DEFAULT)}; a "

@@ -153,3 +153,14 @@ def test_a_camera_faster_than_the_frame_rate_gives_one_frame_per_slot():
             t, "c", obs.classes, obs.boxes_px, obs.confs, obs.tracks))
     assert [decode_frame(p).frame for p, _ in out] == [0, 1] and inp.same_slot == 2
     assert not rejects
+
+
+def test_bench_times_each_stage_of_the_input():
+    import argparse
+
+    from peer.bench_ros2 import measure_ros2_input
+
+    r = measure_ros2_input(argparse.Namespace(ros2_frames=2, seed=0))
+    assert r["frames"] == 2 and r["image_px"] == [320, 240]
+    for stage in ("detections", "images", "pixel_detect", "intent_cdr"):
+        assert r["stages"][stage]["p50"] > 0, stage
