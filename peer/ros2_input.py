@@ -31,7 +31,7 @@ from codec import encode
 from peer.image_detectors import ImageDetector, image_detector_names, make_image_detector
 from ros2link.attachment import decode_attachment
 from ros2link.keys import check_namespace, parse_topic_key
-from ros2link.messages import planar, seconds
+from ros2link.messages import planar, seconds, yaw_of
 from ros2link.types import (
     CAMERA_INFO,
     COMPRESSED_IMAGE,
@@ -218,10 +218,9 @@ class Ros2Input:
             for tf in msg.transforms:
                 if tf.header.frame_id.strip("/") == "map" and \
                         tf.child_frame_id.strip("/") == "base_link":
-                    tr, q = tf.transform.translation, tf.transform.rotation
-                    yaw = float(np.arctan2(2 * (q.w * q.z + q.x * q.y),
-                                           1 - 2 * (q.y * q.y + q.z * q.z)))
-                    self._pose(seconds(tf.header.stamp), (tr.x, tr.y, yaw))
+                    tr = tf.transform.translation
+                    self._pose(seconds(tf.header.stamp),
+                               (tr.x, tr.y, yaw_of(tf.transform.rotation)))
         else:
             t = seconds(msg.header.stamp)
             if not (np.isfinite(t) and t >= 0):

@@ -66,11 +66,14 @@ def pose_msg(t_s: float, x: float, y: float, yaw: float, frame_id: str = "map") 
     return msg_class(POSE_STAMPED)(header=header(t_s, frame_id), pose=pose)
 
 
+def yaw_of(q: Any) -> float:
+    """The rotation about z of a geometry_msgs/Quaternion."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
 def planar(pose: Any) -> tuple[float, float, float]:
-    """(x, y, yaw) of a geometry_msgs/Pose (yaw of its quaternion about z)."""
-    q = pose.orientation
-    yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-    return float(pose.position.x), float(pose.position.y), yaw
+    """(x, y, yaw) of a geometry_msgs/Pose."""
+    return float(pose.position.x), float(pose.position.y), yaw_of(pose.orientation)
 
 
 def detections_msg(t_s: float, frame_id: str, cls: np.ndarray, box: np.ndarray,
