@@ -3,7 +3,8 @@
 At 10 Hz wall clock it publishes, for every robot, that robot's FrameMsg on
 ``swarm/<fleet>/sim/<robot>/frame`` and the frame's TruthMsg on ``swarm/<fleet>/sim/truth``
 (the frames first, back to back, then the truth: scorers match by frame index). A user's
-own detector replaces it by publishing the same messages.
+own detector replaces it by publishing the same messages. With ``ros2`` the frames go out as
+ROS 2 topics in rmw_zenoh's layout instead (sim_bridge/ros2_camera.py, docs/ros2.md).
 
 The world runs ``lookahead`` frames ahead of what is published so that each TruthMsg can carry
 the labels of the next frames (``future``), which scoring a forecast needs; the published
@@ -151,6 +152,8 @@ class BridgeConfig:
             raise ValueError(f"--seconds must be > 0, got {self.seconds}")
         if self.lookahead < 0:
             raise ValueError("lookahead must be >= 0")
+        if not 0 <= int(self.ros2_domain) <= 232:
+            raise ValueError(f"--ros2-domain must be within 0..232, got {self.ros2_domain}")
         if self.save_every < 1 or self.save_max < 0:
             raise ValueError("--save-every must be >= 1 and --save-max >= 0")
         self.degrade_robots = tuple(self.degrade_robots)
