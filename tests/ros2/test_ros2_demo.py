@@ -18,7 +18,7 @@ from tests.peer.procs import PY, ROOT, child_env, free_port
 
 pytestmark = pytest.mark.timeout(240)
 
-MSG_DIR = ROOT / "ros2link" / "msg" / "swarm_msgs" / "msg"
+MSG_DIR = ROOT / "ros2link" / "msg"
 KEY = re.compile(r"^(\d+)/((?:[A-Za-z0-9_]+/)*[A-Za-z0-9_]+)/([A-Za-z0-9_]+)::msg::dds_::"
                  r"([A-Za-z0-9_]+)_/(RIHS01_[0-9a-f]{64})$")
 # Both runs: every message waited for (0 % loss, generous deadlines), no frame dropped late on
@@ -32,9 +32,10 @@ def _reader_store():
 
     store = get_typestore(Stores.ROS2_JAZZY)
     types = {}
-    for name in ("WorkerIntent", "ModeChange"):
-        types.update(get_types_from_msg((MSG_DIR / f"{name}.msg").read_text(),
-                                        f"swarm_msgs/msg/{name}"))
+    # Ours, and vision_msgs (no rosbags store has it): the repo's .msg files, read as text.
+    for path in sorted(MSG_DIR.glob("*/msg/*.msg")):
+        types.update(get_types_from_msg(path.read_text(),
+                                        f"{path.parent.parent.name}/msg/{path.stem}"))
     store.register(types)
     return store
 
@@ -143,8 +144,8 @@ def test_ros2_demo_is_ros2_on_the_wire_and_decides_as_the_native_path(bank_path,
         m = KEY.fullmatch(key)
         assert m, f"not rmw_zenoh's layout: {key}"
         typename = f"{m.group(3)}/msg/{m.group(4)}"
-        if typename in store.fielddefs:
-            assert m.group(5) == store.hash_rihs01(typename), key
+        assert typename in store.fielddefs, key
+        assert m.group(5) == store.hash_rihs01(typename), key
         # seq, timestamp, gid: read with zenoh-ext's own deserializer
         seq, ts_ns, gid = z_deserialize(tuple[Int64, Int64, list[UInt8]], ZBytes(att))
         assert len(gid) == 16 and abs(ts_ns / 1e9 - time.time()) < 600, key
@@ -152,7 +153,7 @@ def test_ros2_demo_is_ros2_on_the_wire_and_decides_as_the_native_path(bank_path,
         last_seq[key] = seq
         if typename in ("sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo",
                         "geometry_msgs/msg/PoseStamped", "swarm_msgs/msg/WorkerIntent",
-                        "swarm_msgs/msg/ModeChange"):
+                        "swarm_msgs/msg/ModeChange", "vision_msgs/msg/Detection2DArray"):
             msg = store.deserialize_cdr(payload, typename)  # raises on anything malformed
             if typename == "sensor_msgs/msg/Image":
                 assert msg.encoding == "bgr8" and len(msg.data) == msg.height * msg.step
@@ -164,7 +165,7 @@ def test_ros2_demo_is_ros2_on_the_wire_and_decides_as_the_native_path(bank_path,
         seen[typename] = seen.get(typename, 0) + 1
     for t in ("sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo",
               "geometry_msgs/msg/PoseStamped", "swarm_msgs/msg/WorkerIntent",
-              "swarm_msgs/msg/ModeChange"):
+              "swarm_msgs/msg/ModeChange", "vision_msgs/msg/Detection2DArray"):
         assert seen.get(t, 0) > 0, (t, seen)
     # Every decision went out as a WorkerIntent (the peers count what they publish); what
     # the reader received of them carries the decision's prediction and mode. A loaded
