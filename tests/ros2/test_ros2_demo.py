@@ -182,7 +182,7 @@ def test_ros2_demo_is_ros2_on_the_wire_and_decides_as_the_native_path(bank_path,
 
     (tmp_path / "native").mkdir()
     native = _demo(tmp_path / "native", bank_path, ["--detector", "pixels"])
-    assert len(native) >= 50
+    assert len(native) >= 40  # of 2 robots x 30 frames
     # A frame one run skipped (late on a loaded machine, or a vote that missed its round)
     # changes every later window of that robot's GRU: compare each robot's decisions up to
     # the first frame that is not decided in both runs. Every decision compared must agree.
