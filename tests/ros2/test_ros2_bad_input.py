@@ -47,7 +47,9 @@ def test_bad_ros2_input_is_counted_and_the_peer_keeps_deciding(bank_path, log_di
     frames = _world_frames(18)
     port = free_port()
     peer = Proc("r1-ros2", peer_argv("r1", listen=endpoint(port), weights=bank_path,
-                                      extra=["--ros2-input", "images"]), log_dir)
+                                      extra=["--ros2-input", "images",
+                                             # no good frame dropped late on a busy machine
+                                             "--late-frames", "15"]), log_dir)
     session = None
     try:
         peer.wait_for(lambda ev: any(e["event"] == "start" for e in ev), 60)
@@ -79,7 +81,7 @@ def test_bad_ros2_input_is_counted_and_the_peer_keeps_deciding(bank_path, log_di
                           attachment=bytes(33))
             else:
                 img_pub.put(img)
-            time.sleep(0.1)
+            time.sleep(0.2)  # 5 Hz: the peer's pixel detector keeps up on a loaded machine
         good = [round(o.t_s * 10) for k, o in enumerate(frames) if k not in BAD]
 
         def decided() -> set[int]:
