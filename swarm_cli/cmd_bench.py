@@ -104,6 +104,12 @@ except ImportError:  # pragma: no cover - a build without the peer package
     _NETWORK_MEASUREMENTS = {}
     SECURE_DEFAULT = SECURE_ONLY = ()
 MEASUREMENTS.update(_NETWORK_MEASUREMENTS)
+# The ROS 2 input's cost per frame (peer/bench_ros2.py, docs/ros2.md).
+try:
+    from peer.bench_ros2 import MEASUREMENTS as _ROS2_MEASUREMENTS
+except ImportError:  # pragma: no cover - a build without the peer package
+    _ROS2_MEASUREMENTS = {}
+MEASUREMENTS.update(_ROS2_MEASUREMENTS)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -125,6 +131,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="onnx_detect_us: its class map (docs/detectors.md)")
     p.add_argument("--onnx-frames", type=int, default=20,
                    help="onnx_detect_us: world frames rendered and detected (x 2 robots)")
+    p.add_argument("--ros2-frames", type=int, default=30,
+                   help="ros2_input_us: frames of a one-robot pixel world fed to the input")
     p.add_argument("--secure", action="store_true",
                    help="frame-to-decision latency over plain tcp and over mutual TLS with "
                         f"access control in the same run ({', '.join(SECURE_DEFAULT)}; a "
