@@ -232,3 +232,16 @@ def test_non_finite_outputs_are_dropped_and_counted(tmp_path):
     obs = _detect(det)
     assert obs.classes.tolist() == [int(ObjectClass.HUMAN)] and np.isfinite(obs.boxes_px).all()
     assert det.dropped == {"(non-finite)": 2}
+
+
+def test_the_peers_image_detector_registry_builds_the_onnx_detector_from_the_flag(tmp_path):
+    # swarm peer --ros2-input images --detector onnx:MODEL.onnx runs the same code path.
+    from peer.image_detectors import make_image_detector
+
+    path = write(tmp_path, "det.onnx", detect_output([((320, 320, 100, 200), PERSON, 0.9)]))
+    detect = make_image_detector(f"onnx:{path}")
+    obs = detect("r1", 7, 0.7, POSE, _cam(640, 480), _image())
+    assert obs.classes.tolist() == [int(ObjectClass.HUMAN)]
+    assert obs.tracks.tolist() == [0]
+    with pytest.raises(InputError):
+        make_image_detector(f"onnx:{tmp_path / 'missing.onnx'}")
