@@ -68,7 +68,11 @@ class RuntimePerception:
     def __init__(self, robot: str, weights: str | None = None, torch_threads: int = 1,
                  detector: str = "geometric") -> None:
         from swarm.bank_arrays import BANK_VERSION, arrays_path, detector_weights_path
+        from swarm.detector_spec import detector_kind
         from swarm.runtime import RobotPerception
+
+        # "onnx:MODEL.onnx" picks the onnx bank: one bank per kind of detections.
+        kind = detector_kind(detector)
 
         # An explicit bank wins; else the bank trained for the detector that feeds this robot
         # (swarm/weights/<detector>.pt), falling back to default.pt (geometric detections).
@@ -77,11 +81,11 @@ class RuntimePerception:
         if weights:
             path = Path(weights)
         else:
-            path, own = detector_weights_path(detector)
-            if not own and detector != "geometric":
+            path, own = detector_weights_path(kind)
+            if not own and kind != "geometric":
                 log.warning("%s: no bank trained for the %s detector at %s; using %s "
-                            "(trained on geometric detections)", robot, detector,
-                            path.with_name(f"{detector}.pt"), path.name)
+                            "(trained on geometric detections)", robot, kind,
+                            path.with_name(f"{kind}.pt"), path.name)
             if arrays_path(path).is_file():
                 path = arrays_path(path)
         self.bank = load_runtime_bank(path)
@@ -98,7 +102,7 @@ class RuntimePerception:
             "detector": detector,
             # Whether the bank was picked for that detector (False: the default-bank fallback;
             # an explicit --weights counts as chosen for it).
-            "detector_bank": own or detector == "geometric",
+            "detector_bank": own or kind == "geometric",
             "sha256": digest,
             "n_max": int(self.bank.config.n_max),
             "extractor": self.bank.config.extractor,

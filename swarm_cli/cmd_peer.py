@@ -11,6 +11,7 @@ from typing import Any
 
 from peer.fleet.runtime import add_secure_arg
 from peer.zenoh_args import add_zenoh_args
+from swarm.detector_spec import SPEC_HELP
 from swarm_cli.errors import usage_error
 from swarm_cli.signals import stop_on_signals
 
@@ -55,16 +56,50 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--late-frames", type=int, default=2, metavar="N",
                    help="drop own frames (and rounds) more than N frames behind the newest "
                         "one received, undecided, counted late (default: %(default)s)")
-    p.add_argument("--detector", choices=("geometric", "pixels"), default="geometric",
-                   help="the detector feeding this robot's frames: selects the bank "
-                        "swarm/weights/<detector>.pt when one exists (else default.pt, with "
-                        "a warning); reported in the info JSON")
+    p.add_argument("--detector", default="geometric", metavar="DETECTOR",
+                   help=f"the detector feeding this robot's frames ({SPEC_HELP}): selects the "
+                        "bank swarm/weights/<geometric|pixels|onnx>.pt when one exists (else "
+                        "default.pt, with a warning); reported in the info JSON")
     p.add_argument("--probe-ms", type=float, default=PROBE_MS, metavar="MS",
                    help="look this long for another live holder of the robot id before "
                         "declaring the liveliness token (default: %(default)s)")
+    g = p.add_argument_group("ROS 2 (rmw_zenoh layout, docs/ros2.md)")
+    g.add_argument("--ros2-input", choices=("detections", "images"), default=None,
+                   help="take this robot's frames from ROS 2 topics instead of the sim's "
+                        "frame message, and publish the decisions as ROS 2 messages")
+    g.add_argument("--ros2-namespace", default=None, metavar="NS",
+                   help="the robot's ROS namespace (default: /<robot>)")
+    g.add_argument("--ros2-domain", type=int, default=0, help="ROS_DOMAIN_ID (default 0)")
+    g.add_argument("--ros2-rate", type=float, default=10.0, metavar="HZ",
+                   help="frame slots: frame index = round(stamp * HZ) (default 10)")
+    g.add_argument("--ros2-tolerance-ms", type=float, default=50.0,
+                   help="largest stamp difference between a frame and its pose / CameraInfo")
+    g.add_argument("--camera-height-m", type=float, default=1.4,
+                   help="the camera's height above the floor (not in CameraInfo)")
+    g.add_argument("--camera-range-m", type=float, default=16.0,
+                   help="the detector's range (beyond it nothing is reported)")
+    g.add_argument("--scene-workers", type=int, default=1,
+                   help="workers expected in the scene (visibility's denominator)")
     add_secure_arg(p, "a robot")
     add_zenoh_args(p)
     p.set_defaults(func=run)
+
+
+def _ros2_config(args: argparse.Namespace, robot: str) -> Any:
+    if args.ros2_input is None:
+        return None
+    from peer.ros2_input import Ros2InputConfig
+
+    return Ros2InputConfig(namespace=args.ros2_namespace or f"/{robot}",
+                           domain=args.ros2_domain, input=args.ros2_input,
+                           rate_hz=args.ros2_rate, tolerance_ms=args.ros2_tolerance_ms,
+                           camera_height_m=args.camera_height_m,
+                           camera_range_m=args.camera_range_m,
+                           scene_workers=args.scene_workers,
+                           # The images input runs the --detector named (pixels or an ONNX
+                           # export); with the default geometric one, the pixel detector.
+                           image_detector="pixels" if args.detector == "geometric"
+                           else args.detector)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -83,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
                          deadline_ms=args.deadline_ms, vote_deadline_ms=args.vote_deadline_ms,
                          grace_ms=args.grace_ms, late_frames=args.late_frames,
                          summary_every_s=args.summary_every, detector=args.detector,
-                         identity=args.identity)
+                         identity=args.identity, ros2=_ros2_config(args, robot))
         if not 0.0 <= args.probe_ms <= 60_000.0:
             raise ValueError(f"--probe-ms must be within [0, 60000], got {args.probe_ms}")
         zconf = zenoh_config(args)
