@@ -36,7 +36,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--drop", type=float, default=0.0, metavar="P",
                    help="drop each incoming message from another robot with probability P")
     p.add_argument("--seed", type=int, default=0, help="seed of the drop draws")
-    p.add_argument("--weights", default=None, help="model bank (default: swarm/weights/default.pt)")
+    p.add_argument("--weights", default=None,
+                   help="model bank: .npz (NumPy only) or .pt (loads torch); default "
+                        "swarm/weights/default.npz")
     p.add_argument("--log-json", action="store_true", help="one JSON event per line on stdout")
     p.add_argument("--deadline-ms", type=float, default=40.0,
                    help="wait for the peers' embeddings of a frame at most this long")
