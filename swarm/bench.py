@@ -15,7 +15,7 @@ import numpy as np
 
 from swarm.bundle import ModelBank
 from swarm.consensus import SimpleVote, consensus
-from swarm.features import get_extractor
+from swarm.extractors import get_extractor
 from swarm.graph import build_graphs
 from swarm.nn.numpy_forward import NumpyGCN, NumpyWindowGRU, softmax
 from swarm.observation import FrameObservation

@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from swarm.consensus import DEFAULT_W_C, DEFAULT_W_V
-from swarm.features import get_extractor
+from swarm.extractors import get_extractor
 from swarm.graph import EDGE_DECAY_M
 from swarm.window import WindowConfig
 

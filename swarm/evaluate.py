@@ -33,7 +33,7 @@ from swarm.data.episode import Episode
 from swarm.data.tensors import EpisodeTensors, tensorize
 from swarm.data.windows import WindowSet
 from swarm.embedding import embed_episode
-from swarm.features import get_extractor
+from swarm.extractors import get_extractor
 from swarm.nn.temporal import confidence
 
 METRICS = ("gnn", "ego_t", "ego_h", "collective_t", "collective_h", "vote_t", "consensus",

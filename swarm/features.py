@@ -3,7 +3,7 @@ r"""Node features of the star graphs, behind a pluggable extractor interface.
 A :class:`NodeFeatureExtractor` turns the N nodes of one graph (detections of one frame, the
 human first) into a matrix :math:`X \in \mathbb{R}^{N \times F}`. The default ``"simple"``
 extractor uses the detector's attributes only (the paper's "simple attributes"); a learned
-extractor (e.g. ResNet50 on the box crops) can be registered under another name and selected
+extractor (e.g. ResNet50 on the box crops) can be registered (:mod:`swarm.extractors`) and selected
 by ``BankConfig.extractor`` without touching the graph builder or the models.
 
 Basic features, F = 27, per node i with floor point :math:`p_i` and human floor point
@@ -40,11 +40,11 @@ station, and the embedding passes it on to the peers. Measured effect in docs/mo
 Appearance from the image crops (:mod:`swarm.appearance`, docs/camera.md): ``"colorhist"``
 (F = 87, "simple" + 8-bin R, G, B histograms of each box) and ``"resnet50"`` (F = 2111, only
 with torchvision installed). Both need ``FrameObservation.image``; no shipped bank uses them.
+The registry of all of them by name is :mod:`swarm.extractors`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -153,46 +153,3 @@ WORLD_XY = slice(NUM_CLASSES + 8, NUM_CLASSES + 10)
 OFFSET = slice(NUM_CLASSES + 10, NUM_CLASSES + 13)
 VIEW_RAY = slice(BasicNodeFeatures.dim, BasicNodeFeatures.dim + 2)
 KEYPOINTS = slice(BasicNodeFeatures.dim + 2, SimpleNodeFeatures.dim)
-
-
-def _colorhist() -> NodeFeatureExtractor:
-    # Imported on demand: swarm.appearance builds on this module.
-    from swarm.appearance import ColourHistogramFeatures
-
-    return ColourHistogramFeatures()
-
-
-def _resnet50() -> NodeFeatureExtractor:
-    from swarm.appearance import ResNet50Features
-
-    return ResNet50Features()
-
-
-_REGISTRY: dict[str, Callable[[], NodeFeatureExtractor]] = {
-    "simple": SimpleNodeFeatures,
-    "basic": BasicNodeFeatures,
-    "relational": RelationalNodeFeatures,
-    # Appearance from the image crops (swarm.appearance): they need FrameObservation.image.
-    "colorhist": _colorhist,
-    "resnet50": _resnet50,  # only with torchvision installed (AppearanceUnavailableError else)
-}
-
-
-def register_extractor(name: str, factory: Callable[[], NodeFeatureExtractor]) -> None:
-    """Make ``factory`` selectable as ``BankConfig.extractor = name``."""
-    if name in _REGISTRY:
-        raise ValueError(f"node feature extractor {name!r} is already registered")
-    _REGISTRY[name] = factory
-
-
-def get_extractor(name: str = "simple") -> NodeFeatureExtractor:
-    """A fresh extractor registered under ``name`` (KeyError lists the known names)."""
-    try:
-        return _REGISTRY[name]()
-    except KeyError:
-        raise KeyError(f"unknown node feature extractor {name!r}; "
-                       f"known: {sorted(_REGISTRY)}") from None
-
-
-def available_extractors() -> list[str]:
-    return sorted(_REGISTRY)

@@ -25,7 +25,8 @@ import numpy as np
 import torch
 
 from swarm.classes import NUM_CLASSES, ObjectClass
-from swarm.features import NodeFeatureExtractor, get_extractor
+from swarm.extractors import get_extractor
+from swarm.features import NodeFeatureExtractor
 from swarm.geometry import floor_from_boxes
 from swarm.nn.adjacency import normalized_adjacency
 from swarm.observation import FrameObservation

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.bundle import ModelBank
-from swarm.features import get_extractor
+from swarm.extractors import get_extractor
 from swarm.graph import build_graphs
 from swarm.keypoints import KEYPOINT_DIM, observation_keypoints
 from swarm.nn.numpy_forward import NumpyGCN, NumpyWindowGRU, softmax

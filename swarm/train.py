@@ -39,7 +39,8 @@ from swarm.data.episode import Episode
 from swarm.data.tensors import EpisodeTensors, tensorize
 from swarm.data.windows import IGNORE_LABEL, WindowSet
 from swarm.embedding import embed_episode, embed_packed
-from swarm.features import WORLD_SCALE_M, NodeFeatureExtractor, get_extractor
+from swarm.extractors import get_extractor
+from swarm.features import WORLD_SCALE_M, NodeFeatureExtractor
 from swarm.graph import PackedGraphs
 from swarm.nn.temporal import WindowGRU
 from swarm.peer_sampling import fixed_peer_mask, sample_peer_mask

@@ -133,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     if args.gru_hidden:
         extra["gru_hidden_dim"] = args.gru_hidden
     if args.extractor:
-        from swarm.features import get_extractor
+        from swarm.extractors import get_extractor
 
         extra["extractor"] = args.extractor
         extra["feat_dim"] = get_extractor(args.extractor).dim

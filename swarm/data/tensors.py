@@ -14,7 +14,8 @@ import numpy as np
 from swarm.baselines.cvm import head_floor_xy
 from swarm.classes import NUM_ACTIONS
 from swarm.data.episode import Episode
-from swarm.features import NodeFeatureExtractor, get_extractor
+from swarm.extractors import get_extractor
+from swarm.features import NodeFeatureExtractor
 from swarm.graph import EDGE_DECAY_M, Graph, PackedGraphs, build_graphs
 from swarm.keypoints import KEYPOINT_DIM, observation_keypoints
 

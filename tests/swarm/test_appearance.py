@@ -15,7 +15,8 @@ from swarm.appearance import (
     colour_histogram,
 )
 from swarm.classes import ObjectClass
-from swarm.features import SimpleNodeFeatures, available_extractors, get_extractor
+from swarm.extractors import available_extractors, get_extractor
+from swarm.features import SimpleNodeFeatures
 from swarm.geometry import floor_from_boxes
 from swarm.graph import build_graphs
 from swarm.observation import CameraModel, FrameObservation

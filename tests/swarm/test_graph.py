@@ -3,12 +3,8 @@ import pytest
 import torch
 
 from swarm.classes import NUM_CLASSES
-from swarm.features import (
-    SimpleNodeFeatures,
-    available_extractors,
-    get_extractor,
-    register_extractor,
-)
+from swarm.extractors import available_extractors, get_extractor, register_extractor
+from swarm.features import SimpleNodeFeatures
 from swarm.graph import EDGE_DECAY_M, PackedGraphs, build_graphs, collate
 from tests.swarm.synth import make_episode
 
