@@ -31,10 +31,11 @@ from typing import Any
 
 import numpy as np
 
-from sim_bridge.episodes import EpisodeSpec, episode_seeds
+from sim_bridge.episodes import EpisodeSpec
 from swarm.bundle import ModelBank
 from swarm.consensus import SimpleVote, consensus
 from swarm.runtime import RobotPerception
+from swarm.seeds import association_seeds
 from swarm.tracking import RobotIdentity
 
 log = logging.getLogger(__name__)
@@ -186,7 +187,7 @@ def evaluate_association(bank: ModelBank, cfg: AssociationEvalConfig) -> list[di
     """One row per scenario (see the module docstring)."""
     rows = []
     for sc in cfg.scenarios:
-        seeds = episode_seeds(cfg.seed + 7919 * sc, cfg.episodes)
+        seeds = association_seeds(cfg.seed, sc, cfg.episodes)
         jobs = [(bank, cfg.spec(sc, oracle=False), s, True) for s in seeds] + \
                [(bank, cfg.spec(sc, oracle=True), s, False) for s in seeds]
         if cfg.workers > 1:

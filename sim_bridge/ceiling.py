@@ -40,12 +40,12 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from sim_bridge.episodes import episode_seeds
 from sim_bridge.humans import DT_S, HumanState
 from sim_bridge.skeleton import Posture
 from sim_bridge.world import World
 from swarm.features import WORLD_SCALE_M
 from swarm.nn.temporal import WindowGRU
+from swarm.seeds import check_disjoint, episode_seeds, repeat_seed
 from swarm.training_loop import FitConfig, fit
 from swarm.window import WindowConfig
 
@@ -200,12 +200,6 @@ def _fit_gru(train: Split, val: Split, test: Split, desc: str, cfg: CeilingConfi
             "seconds": time.perf_counter() - t0}
 
 
-def repeat_seed(train_seed: int, size: int, feature_set: int, repeat: int) -> int:
-    """The torch and batch-order seed of one GRU; repeat 0 keeps the single-run seed."""
-    key = [train_seed, size, feature_set] + ([repeat] if repeat else [])
-    return int(np.random.SeedSequence(key).generate_state(1)[0])
-
-
 def run_ceiling(cfg: CeilingConfig) -> list[dict[str, object]]:
     """Rows of (feature set, training episodes, test accuracy), feature sets x sizes.
 
@@ -215,8 +209,11 @@ def run_ceiling(cfg: CeilingConfig) -> list[dict[str, object]]:
     world = World(cfg.scenario, num_humans=cfg.humans)
     t0 = time.perf_counter()
     biggest = max(cfg.train_episodes)
-    pool = [record_tracks(world, s, cfg.seconds) for s in episode_seeds(cfg.train_seed, biggest)]
-    test = [t for s in episode_seeds(cfg.test_seed, cfg.test_episodes)
+    train_seeds = episode_seeds(cfg.train_seed, biggest)
+    test_seeds = episode_seeds(cfg.test_seed, cfg.test_episodes)
+    check_disjoint(train_seeds, test_seeds, "swarm eval ceiling")
+    pool = [record_tracks(world, s, cfg.seconds) for s in train_seeds]
+    test = [t for s in test_seeds
             for t in record_tracks(world, s, cfg.seconds)]
     log.info("recorded %d + %d episodes of true state in %.0f s", biggest, cfg.test_episodes,
              time.perf_counter() - t0)

@@ -19,9 +19,10 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from sim_bridge.episodes import EpisodeSpec, episode_seeds, record_episode
+from sim_bridge.episodes import EpisodeSpec, record_episode
 from swarm.classes import NUM_ACTIONS
 from swarm.data.episode import SPLITS, Episode, episode_paths
+from swarm.seeds import episode_seeds
 
 log = logging.getLogger(__name__)
 

@@ -95,11 +95,6 @@ class EpisodeSpec:
         return {r: cfg for r in self.degrade_robots} if self.degrade_robots else cfg
 
 
-def episode_seeds(seed: int, episodes: int) -> list[int]:
-    """Independent per-episode seeds derived from one seed (same list whatever the workers)."""
-    return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(episodes)]
-
-
 def record_episode(world: World, seed: int, seconds: float) -> Episode:
     """Reset the world with ``seed`` and record ``seconds`` of frames."""
     frames = [world.reset(seed=seed)]

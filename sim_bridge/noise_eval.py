@@ -42,13 +42,14 @@ import numpy as np
 from tqdm import tqdm
 
 from sim_bridge.degrade import degrade
-from sim_bridge.episodes import episode_seeds, frames_to_episode
+from sim_bridge.episodes import frames_to_episode
 from sim_bridge.identity import true_ids
 from sim_bridge.noise_study import NOISE_LEVELS, NoiseLevel
 from sim_bridge.world import EXACT_WORLD, FPS, World, WorldFrame
 from swarm.bundle import ModelBank
 from swarm.data.episode import Episode
 from swarm.evaluate import EpisodePredictions, predict_episode
+from swarm.seeds import episode_seeds, noise_study_seed
 
 log = logging.getLogger(__name__)
 
@@ -81,8 +82,7 @@ class NoiseEvalConfig:
     @property
     def episode_seed(self) -> int:
         """One seed per study seed, shared by every level; far from training seeds' tags."""
-        ss = np.random.SeedSequence([self.seed, self.scenario, 0x7015E])
-        return int(ss.generate_state(1)[0] & 0x7FFFFFFF)
+        return noise_study_seed(self.seed, self.scenario)
 
 
 def _frac(hits: float, total: float) -> float | None:

@@ -45,8 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from sim_bridge.dataset import dataset_stats, generate_dataset
-    from sim_bridge.episodes import EpisodeSpec, episode_seeds, record_episode
+    from sim_bridge.episodes import EpisodeSpec, record_episode
     from sim_bridge.preview import save_preview
+    from swarm.seeds import episode_seeds
 
     if args.stats is not None:
         stats = dataset_stats(args.stats)

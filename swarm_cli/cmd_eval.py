@@ -23,8 +23,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from swarm.seeds import derived_seed
 from swarm_cli.camera_args import CameraOptions, add_camera_args, camera_options
-from swarm_cli.cmd_train import add_world_args, derived_seed, world_spec
+from swarm_cli.cmd_train import add_world_args, world_spec
 from swarm_cli.world_args import DEFAULT_POSE_NOISE, parse_pose_noise
 
 log = logging.getLogger("swarm.eval")

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from swarm_cli.cmd_train import derived_seed
+from swarm.seeds import derived_seed
 
 log = logging.getLogger("swarm.eval")
 

@@ -15,19 +15,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from swarm.seeds import augment_rng, derived_seed
 
 log = logging.getLogger("swarm.train")
 
 DEFAULT_OUT = "swarm/weights/default.pt"
 DEFAULT_EPISODES = 60
-
-
-def derived_seed(seed: int, scenario: int, purpose: str) -> int:
-    """A 31-bit seed per (user seed, scenario, purpose): training and evaluation episodes of one
-    user seed never share simulator seeds."""
-    tag = {"train": 0x7A1, "eval": 0xE7A}[purpose]
-    return int(np.random.SeedSequence([seed, scenario, tag]).generate_state(1)[0] & 0x7FFFFFFF)
 
 
 def add_world_args(p: argparse.ArgumentParser, episodes: int) -> None:
@@ -122,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     if args.vary_appearance:
         from swarm.data.appearance import recolour
 
-        rng = np.random.default_rng(np.random.SeedSequence([args.seed, 0xC01]))
+        rng = augment_rng(args.seed)
         for split in ("train", "val"):
             data[split] = [recolour(ep, rng) for ep in data[split]]
         desc += ", clothing colours varied"

@@ -21,11 +21,10 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from swarm.bundle import BANK_FORMAT, ModelBank
 from swarm.config import BankConfig
 from swarm.data.episode import Episode
+from swarm.seeds import augment_rng
 from swarm.studies.context import EpisodeRequest, StudyContext
 from swarm.train import TrainConfig, train_bank
 
@@ -94,7 +93,7 @@ def training_episodes(ctx: StudyContext, v: Variant) -> tuple[list[Episode], lis
         if v.augment == "recolour":
             from swarm.data.appearance import recolour
 
-            rng = np.random.default_rng(np.random.SeedSequence([ctx.train.seed, s, 0xC01]))
+            rng = augment_rng(ctx.train.seed, s)
             eps = [recolour(ep, rng) for ep in eps]
         elif v.augment:
             raise ValueError(f"unknown augmentation {v.augment!r}")

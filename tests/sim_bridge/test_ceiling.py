@@ -12,8 +12,8 @@ from sim_bridge.ceiling import (
     run_ceiling,
     windows,
 )
-from sim_bridge.episodes import episode_seeds
 from sim_bridge.world import World
+from swarm.seeds import episode_seeds
 from swarm.window import WindowConfig
 
 
