@@ -6,7 +6,8 @@ connect to it; Zenoh's gossip then meshes the peers directly. Multicast scouting
 nothing leaves the machine. With ``SwarmSpec.secure`` (a fleet folder of ``swarm fleet init``)
 every child joins as its fleet member (``--secure``) and every endpoint is ``tls/``. Each
 child's stdout (JSON events) is read on its own thread; children are stopped by pid (SIGINT,
-then SIGKILL after a grace period).
+then SIGKILL after a grace period). The tests' processes are :class:`Child` too (one
+supervisor), and :func:`sim_bridge.bridge.paced_frames` paces every frame source.
 """
 
 from __future__ import annotations
@@ -32,6 +33,25 @@ def loop_endpoint(port: int, scheme: str = "tcp") -> str:
     return f"{scheme}/{LOOP}:{port}"
 
 
+def free_port() -> int:
+    """A loopback TCP port nobody listens on now (the kernel's pick)."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((LOOP, 0))
+        return int(s.getsockname()[1])
+
+
+def child_env(root: Path | None = None) -> dict[str, str]:
+    """This environment with ``root`` (default: where this code lives) first on PYTHONPATH,
+    so that children import the same packages, and unbuffered output."""
+    env = dict(os.environ)
+    root = root or Path(__file__).resolve().parents[1]
+    env["PYTHONPATH"] = str(root) + os.pathsep + env.get("PYTHONPATH", "")
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    return env
+
+
 def port_free(port: int) -> bool:
     import socket
 
@@ -46,16 +66,24 @@ def port_free(port: int) -> bool:
 
 
 class Child:
-    """A child process; its stdout lines go to ``on_line`` (and JSON ones to ``events``)."""
+    """A child process; its JSON stdout lines go to ``events`` (and to ``on_event``).
+
+    ``unique_log``: the stderr file's name carries the start time, so that a child restarted
+    under the same name keeps the first one's log. ``stamp_rx``: each event gets ``"_rx"``,
+    the wall-clock time it was read (tests compare it with their own clock).
+    """
 
     def __init__(self, name: str, argv: list[str], on_event: Callable[[str, dict], None] | None,
-                 log_dir: Path, env: dict[str, str] | None = None) -> None:
+                 log_dir: Path, env: dict[str, str] | None = None, *, cwd: Path | None = None,
+                 unique_log: bool = False, stamp_rx: bool = False) -> None:
         self.name = name
         self.argv = argv
-        self.err_path = log_dir / f"{name}.err"
+        stem = f"{name}-{int(time.time() * 1000)}" if unique_log else name
+        self.err_path = log_dir / f"{stem}.err"
         self._err = open(self.err_path, "wb")  # noqa: SIM115 - closed in stop()
+        self._stamp_rx = stamp_rx
         self.p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=self._err, text=True,
-                                  env=env)
+                                  env=env, cwd=None if cwd is None else str(cwd))
         self.pid = self.p.pid
         self._interrupted = False
         self.on_event = on_event
@@ -73,6 +101,8 @@ class Child:
                 continue
             if not isinstance(ev, dict):
                 continue
+            if self._stamp_rx:
+                ev["_rx"] = time.time()
             with self.cv:
                 self.events.append(ev)
                 self.cv.notify_all()
@@ -94,6 +124,35 @@ class Child:
                 if left <= 0 or (self.p.poll() is not None and not self.reader.is_alive()):
                     return None
                 self.cv.wait(min(left, 0.25))
+
+    def wait_for(self, pred: Callable[[list[dict[str, Any]]], Any], timeout: float) -> Any:
+        """Wait until ``pred(events)`` is truthy and return it; TimeoutError after ``timeout``
+        s, RuntimeError if the child exited first (both with the tail of its stderr)."""
+        deadline = time.monotonic() + timeout
+        with self.cv:
+            while True:
+                got = pred(self.events)
+                if got:
+                    return got
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError(f"{self.name}: condition not met in {timeout}s; "
+                                       f"stderr tail: {self.stderr_tail()}")
+                if self.p.poll() is not None and not self.reader.is_alive():
+                    raise RuntimeError(f"{self.name} exited {self.p.returncode}: "
+                                       f"{self.stderr_tail()}")
+                self.cv.wait(min(left, 0.2))
+
+    def kind(self, event: str) -> list[dict[str, Any]]:
+        """The events of one kind read so far."""
+        with self.cv:
+            return [e for e in self.events if e.get("event") == event]
+
+    def signal(self, sig: int) -> None:
+        """Send ``sig`` to this child (by pid) if it still runs."""
+        if self.p.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(self.pid, sig)
 
     def alive(self) -> bool:
         return self.p.poll() is None
@@ -181,11 +240,7 @@ class LocalSwarm:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.peers: dict[str, Child] = {}
         self.sim: Child | None = None
-        self.env = dict(os.environ)
-        # Where this code lives, so that children import the same packages.
-        root = str(Path(__file__).resolve().parents[1])
-        self.env["PYTHONPATH"] = root + os.pathsep + self.env.get("PYTHONPATH", "")
-        self.env.setdefault("PYTHONUNBUFFERED", "1")
+        self.env = child_env()
 
     def peer_argv(self, robot: str) -> list[str]:
         s = self.spec

@@ -20,7 +20,7 @@ import logging
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -219,6 +219,21 @@ def put_with_source(pub: Any, payload: bytes, seq: int) -> None:
     pub.put(payload, source_info=zenoh.SourceInfo(pid, seq))
 
 
+def paced_frames(n_frames: int, rate_hz: float, stop: threading.Event) -> Iterator[int]:
+    """Frame indices 0 .. n_frames - 1, index k released at t0 + k / rate_hz (t0: the first
+    call). Wall-clock pacing on an absolute schedule: no drift when a step runs long. Ends
+    early once ``stop`` is set."""
+    period = 1.0 / rate_hz
+    t0 = time.monotonic()
+    for k in range(n_frames):
+        if stop.is_set():
+            return
+        delay = t0 + k * period - time.monotonic()
+        if delay > 0 and stop.wait(delay):
+            return
+        yield k
+
+
 def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
                on_frame: Callable[[int], None] | None = None) -> int:
     """Publish ``cfg.seconds`` of the world at ``cfg.rate_hz``; returns the frames published."""
@@ -241,17 +256,8 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
         # A robot declares its subscriptions around its token: let them all land before
         # frame 0, or its first frame may find no route yet.
         stop.wait(0.3)
-    n_frames = round(cfg.seconds * cfg.rate_hz)
-    period = 1.0 / cfg.rate_hz
-    t0 = time.monotonic()
     published = 0
-    for k in range(n_frames):
-        if stop.is_set():
-            break
-        # Wall-clock pacing on an absolute schedule: no drift when a step runs long.
-        delay = t0 + k * period - time.monotonic()
-        if delay > 0 and stop.wait(delay):
-            break
+    for k in paced_frames(round(cfg.seconds * cfg.rate_hz), cfg.rate_hz, stop):
         wf, future = source.next()
         # Build the messages first so that the robots' frames leave back to back; each
         # frame's ts is taken just before its own encoding and publication.

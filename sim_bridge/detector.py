@@ -9,7 +9,7 @@ or fully hidden are never reported.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -52,6 +52,25 @@ def _sample_points(obj: PlacedObject) -> np.ndarray:
     return np.vstack([shrunk, centre, top])
 
 
+@dataclass
+class _Rows:
+    """The detections of one frame as they are drawn, one list per column."""
+
+    cls: list[int] = field(default_factory=list)
+    box: list[np.ndarray] = field(default_factory=list)
+    conf: list[float] = field(default_factory=list)
+    track: list[int] = field(default_factory=list)
+    color: list[np.ndarray] = field(default_factory=list)
+    kps: dict[int, np.ndarray] = field(default_factory=dict)
+
+    def add(self, cls: int, box: np.ndarray, conf: float, track: int, color: np.ndarray) -> None:
+        self.cls.append(cls)
+        self.box.append(box)
+        self.conf.append(conf)
+        self.track.append(track)
+        self.color.append(color)
+
+
 class GeometricDetector:
     """Detections of the static objects and the humans seen by one camera."""
 
@@ -71,12 +90,27 @@ class GeometricDetector:
     def detect(self, robot: str, frame: int, t_s: float, pose: np.ndarray, cam: CameraModel,
                humans: list[HumanState], occ: Occluders,
                rng: np.random.Generator) -> FrameObservation:
-        q = self.cfg.quality
+        """One frame's detections: the objects, then the humans, then perhaps a false
+        positive, in that order (the order of the draws from ``rng``)."""
         eye = np.array([pose[0], pose[1], cam.mount_height_m])
-        cls_l, box_l, conf_l, track_l, color_l = [], [], [], [], []
-        kps: dict[int, np.ndarray] = {}
+        rows = _Rows()
+        self._detect_objects(rows, pose, cam, eye, occ, rng)
+        seen_humans = self._detect_humans(rows, pose, cam, eye, humans, occ, rng)
+        self._false_positive(rows, cam, rng)
+        visibility = visibility_ratio(rows.cls, seen_humans, self.num_humans)
+        m = len(rows.cls)
+        return FrameObservation(
+            robot=robot, frame=frame, t_s=t_s, pose=pose.astype(np.float64), camera=cam,
+            classes=np.asarray(rows.cls, dtype=np.int64).reshape(m),
+            boxes_px=np.asarray(rows.box, dtype=np.float32).reshape(m, 4),
+            confs=np.asarray(rows.conf, dtype=np.float32).reshape(m),
+            tracks=np.asarray(rows.track, dtype=np.int64).reshape(m),
+            colors=np.asarray(rows.color, dtype=np.float32).reshape(m, 3),
+            keypoints=rows.kps, visibility=float(visibility))
 
-        # ---- objects ----------------------------------------------------------------------
+    def _detect_objects(self, rows: _Rows, pose: np.ndarray, cam: CameraModel, eye: np.ndarray,
+                        occ: Occluders, rng: np.random.Generator) -> None:
+        """The static objects seen enough (visible share, range, box size) and drawn."""
         n_obj, n_pts, _ = self.obj_points.shape
         pts = self.obj_points.reshape(-1, 3)
         owners = np.repeat(np.arange(n_obj), n_pts)
@@ -94,14 +128,14 @@ class GeometricDetector:
         for i, box, p in zip(cand[ok], boxes[ok], p_all[ok], strict=True):
             if rng.random() >= p:
                 continue
-            conf = _clip(0.35 + 0.6 * p * q + rng.normal(0.0, 0.05), 0.05, 0.99)
-            cls_l.append(self.obj_cls[i])
-            box_l.append(self._jitter(box, cam, rng))
-            conf_l.append(conf)
-            track_l.append(-1)
-            color_l.append(np.clip(self.obj_colors[i] + rng.normal(0, 0.04, 3), 0, 1))
+            conf = _clip(0.35 + 0.6 * p * self.cfg.quality + rng.normal(0.0, 0.05), 0.05, 0.99)
+            rows.add(self.obj_cls[i], self._jitter(box, cam, rng), conf, -1,
+                     np.clip(self.obj_colors[i] + rng.normal(0, 0.04, 3), 0, 1))
 
-        # ---- humans -----------------------------------------------------------------------
+    def _detect_humans(self, rows: _Rows, pose: np.ndarray, cam: CameraModel, eye: np.ndarray,
+                       humans: list[HumanState], occ: Occluders,
+                       rng: np.random.Generator) -> int:
+        """The workers seen and drawn, with their keypoints; returns how many."""
         seen_humans = 0
         for h in humans:
             body = _human_points(h)
@@ -124,38 +158,25 @@ class GeometricDetector:
             if rng.random() >= p:
                 continue
             seen_humans += 1
-            conf = float(np.clip(0.4 + 0.58 * p * q + rng.normal(0.0, 0.04), 0.05, 0.99))
+            conf = float(np.clip(0.4 + 0.58 * p * self.cfg.quality + rng.normal(0.0, 0.04),
+                                 0.05, 0.99))
             jbox = self._jitter(box, cam, rng)
-            cls_l.append(int(ObjectClass.HUMAN))
-            box_l.append(jbox)
-            conf_l.append(conf)
-            track_l.append(h.id)
-            color_l.append(np.clip(np.asarray(h.color) + rng.normal(0, 0.05, 3), 0, 1))
-            kps[h.id] = self._keypoints(h, pose, cam, uvb[:NUM_KEYPOINTS],
-                                        (inv & losb)[:NUM_KEYPOINTS], jbox, rng)
+            rows.add(int(ObjectClass.HUMAN), jbox, conf, h.id,
+                     np.clip(np.asarray(h.color) + rng.normal(0, 0.05, 3), 0, 1))
+            rows.kps[h.id] = self._keypoints(h, pose, cam, uvb[:NUM_KEYPOINTS],
+                                             (inv & losb)[:NUM_KEYPOINTS], jbox, rng)
+        return seen_humans
 
-        # ---- false positives --------------------------------------------------------------
-        if rng.random() < self.cfg.false_positive_rate / q:
+    def _false_positive(self, rows: _Rows, cam: CameraModel, rng: np.random.Generator) -> None:
+        """Now and then a box of a random class where nothing is (more at lower quality)."""
+        if rng.random() < self.cfg.false_positive_rate / self.cfg.quality:
             w = rng.uniform(20, 120)
             hgt = rng.uniform(20, 120)
             x1 = rng.uniform(0, cam.width_px - w)
             y1 = rng.uniform(cam.cy_px - 40, cam.height_px - hgt)
-            cls_l.append(int(rng.integers(1, len(ObjectClass))))
-            box_l.append(np.array([x1, y1, x1 + w, y1 + hgt]))
-            conf_l.append(float(rng.uniform(0.26, 0.5)))
-            track_l.append(-1)
-            color_l.append(rng.uniform(0, 1, 3))
-
-        visibility = visibility_ratio(cls_l, seen_humans, self.num_humans)
-        m = len(cls_l)
-        return FrameObservation(
-            robot=robot, frame=frame, t_s=t_s, pose=pose.astype(np.float64), camera=cam,
-            classes=np.asarray(cls_l, dtype=np.int64).reshape(m),
-            boxes_px=np.asarray(box_l, dtype=np.float32).reshape(m, 4),
-            confs=np.asarray(conf_l, dtype=np.float32).reshape(m),
-            tracks=np.asarray(track_l, dtype=np.int64).reshape(m),
-            colors=np.asarray(color_l, dtype=np.float32).reshape(m, 3),
-            keypoints=kps, visibility=float(visibility))
+            cls = int(rng.integers(1, len(ObjectClass)))
+            box = np.array([x1, y1, x1 + w, y1 + hgt])
+            rows.add(cls, box, float(rng.uniform(0.26, 0.5)), -1, rng.uniform(0, 1, 3))
 
     def _p_seen(self, vis_frac: np.ndarray, dist_m: np.ndarray, boxes: np.ndarray,
                      half_range_m: float, full_visible: float = 0.55) -> np.ndarray:

@@ -7,56 +7,34 @@ from codec_strategies import humans, ids
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from codec import (
-    MAX_ROBOTS,
-    CodecError,
-    ParsedKey,
-    alive_key,
-    alive_sub,
-    decision_key,
-    decision_sub,
-    embedding_key,
-    embedding_sub,
-    fleet_sub,
-    frame_key,
-    frame_sub,
-    info_key,
-    info_sub,
-    mode_name,
-    parse_key,
-    parse_mode,
-    seen_key,
-    seen_sub,
-    truth_key,
-    vote_key,
-    vote_sub,
-)
+import codec
+from codec import MAX_ROBOTS, CodecError, mode_name, parse_mode
 
 
 def test_builders_match_mission_table() -> None:
-    assert alive_key("default", "r1") == "swarm/default/alive/r1"
-    assert frame_key("default", "r1") == "swarm/default/sim/r1/frame"
-    assert truth_key() == "swarm/default/sim/truth"
-    assert truth_key("lab") == "swarm/lab/sim/truth"
-    assert embedding_key("default", "r1", 3) == "swarm/default/robot/r1/embedding/3"
-    assert vote_key("default", "r2", 0) == "swarm/default/robot/r2/vote/0"
-    assert decision_key("f", "r3", 12) == "swarm/f/robot/r3/decision/12"
-    assert info_key("default", "r4") == "swarm/default/robot/r4/info"
-    assert seen_key("default", "r2") == "swarm/default/robot/r2/seen"
+    assert codec.alive_key("default", "r1") == "swarm/default/alive/r1"
+    assert codec.frame_key("default", "r1") == "swarm/default/sim/r1/frame"
+    assert codec.truth_key() == "swarm/default/sim/truth"
+    assert codec.truth_key("lab") == "swarm/lab/sim/truth"
+    assert codec.embedding_key("default", "r1", 3) == "swarm/default/robot/r1/embedding/3"
+    assert codec.vote_key("default", "r2", 0) == "swarm/default/robot/r2/vote/0"
+    assert codec.decision_key("f", "r3", 12) == "swarm/f/robot/r3/decision/12"
+    assert codec.info_key("default", "r4") == "swarm/default/robot/r4/info"
+    assert codec.seen_key("default", "r2") == "swarm/default/robot/r2/seen"
 
 
 def test_subscriptions() -> None:
-    assert embedding_sub() == "swarm/default/robot/*/embedding/*"
-    assert embedding_sub("lab") == "swarm/lab/robot/*/embedding/*"
-    assert vote_sub(human=3) == "swarm/default/robot/*/vote/3"
-    assert decision_sub(robot="r1") == "swarm/default/robot/r1/decision/*"
-    assert alive_sub() == "swarm/default/alive/*"
-    assert frame_sub() == "swarm/default/sim/*/frame"
-    assert frame_sub(robot="r2") == "swarm/default/sim/r2/frame"
-    assert info_sub() == "swarm/default/robot/*/info"
-    assert seen_sub() == "swarm/default/robot/*/seen"
-    assert seen_sub("lab", "r3") == "swarm/lab/robot/r3/seen"
-    assert fleet_sub() == "swarm/default/**"
+    assert codec.embedding_sub() == "swarm/default/robot/*/embedding/*"
+    assert codec.embedding_sub("lab") == "swarm/lab/robot/*/embedding/*"
+    assert codec.vote_sub(human=3) == "swarm/default/robot/*/vote/3"
+    assert codec.decision_sub(robot="r1") == "swarm/default/robot/r1/decision/*"
+    assert codec.alive_sub() == "swarm/default/alive/*"
+    assert codec.frame_sub() == "swarm/default/sim/*/frame"
+    assert codec.frame_sub(robot="r2") == "swarm/default/sim/r2/frame"
+    assert codec.info_sub() == "swarm/default/robot/*/info"
+    assert codec.seen_sub() == "swarm/default/robot/*/seen"
+    assert codec.seen_sub("lab", "r3") == "swarm/lab/robot/r3/seen"
+    assert codec.fleet_sub() == "swarm/default/**"
 
 
 @pytest.mark.parametrize(
@@ -74,8 +52,8 @@ def test_subscriptions() -> None:
     ],
 )
 def test_parse_key(key: str, parsed: tuple) -> None:
-    got = parse_key(key)
-    assert isinstance(got, ParsedKey) and tuple(got) == parsed
+    got = codec.parse_key(key)
+    assert isinstance(got, codec.ParsedKey) and tuple(got) == parsed
 
 
 @pytest.mark.parametrize(
@@ -95,24 +73,24 @@ def test_parse_key(key: str, parsed: tuple) -> None:
 )
 def test_parse_key_rejects(key: object) -> None:
     with pytest.raises(CodecError) as info:
-        parse_key(key)
+        codec.parse_key(key)
     assert info.value.reason == "key"
 
 
 @pytest.mark.parametrize(
     "call",
     [
-        lambda: alive_key("default", "r/1"),
-        lambda: alive_key("", "r1"),
-        lambda: frame_key("default", "*"),
-        lambda: embedding_key("default", "r1", -1),
-        lambda: embedding_key("default", "r1", True),
-        lambda: embedding_key("default", "r1", "3"),
-        lambda: vote_sub(robot="**"),
-        lambda: embedding_sub(human=-2),
-        lambda: info_key("a" * 33, "r1"),
-        lambda: seen_key("default", "*"),
-        lambda: seen_sub(robot="**"),
+        lambda: codec.alive_key("default", "r/1"),
+        lambda: codec.alive_key("", "r1"),
+        lambda: codec.frame_key("default", "*"),
+        lambda: codec.embedding_key("default", "r1", -1),
+        lambda: codec.embedding_key("default", "r1", True),
+        lambda: codec.embedding_key("default", "r1", "3"),
+        lambda: codec.vote_sub(robot="**"),
+        lambda: codec.embedding_sub(human=-2),
+        lambda: codec.info_key("a" * 33, "r1"),
+        lambda: codec.seen_key("default", "*"),
+        lambda: codec.seen_sub(robot="**"),
     ],
 )
 def test_builders_reject(call) -> None:
@@ -124,12 +102,13 @@ def test_builders_reject(call) -> None:
 @settings(max_examples=100, deadline=None)
 @given(ids, ids, humans, st.sampled_from(["embedding", "vote", "decision"]))
 def test_keys_round_trip(fleet: str, robot: str, human: int, kind: str) -> None:
-    build = {"embedding": embedding_key, "vote": vote_key, "decision": decision_key}[kind]
-    assert parse_key(build(fleet, robot, human)) == (kind, fleet, robot, human)
-    assert parse_key(frame_key(fleet, robot)) == ("frame", fleet, robot, None)
-    assert parse_key(alive_key(fleet, robot)) == ("alive", fleet, robot, None)
-    assert parse_key(info_key(fleet, robot)) == ("info", fleet, robot, None)
-    assert parse_key(seen_key(fleet, robot)) == ("seen", fleet, robot, None)
+    build = {"embedding": codec.embedding_key, "vote": codec.vote_key,
+             "decision": codec.decision_key}[kind]
+    assert codec.parse_key(build(fleet, robot, human)) == (kind, fleet, robot, human)
+    assert codec.parse_key(codec.frame_key(fleet, robot)) == ("frame", fleet, robot, None)
+    assert codec.parse_key(codec.alive_key(fleet, robot)) == ("alive", fleet, robot, None)
+    assert codec.parse_key(codec.info_key(fleet, robot)) == ("info", fleet, robot, None)
+    assert codec.parse_key(codec.seen_key(fleet, robot)) == ("seen", fleet, robot, None)
 
 
 def test_modes() -> None:

@@ -10,19 +10,19 @@ import pytest
 from peer.fleet.probe import MARK, Counted, intruders, run_probe
 from peer.fleet.runtime import session_config
 from peer.info import fetch_infos
-from tests.peer.procs import PY, Proc, free_port, poll_until
+from tests.peer.procs import PY, Child, free_port, poll_until, spawn
 
 F = "swarm/default"
 
 
 def _peer(fleet_dir: Path, robot: str, listen: str, connect: str | None, bank: str,
-          log_dir: Path) -> Proc:
+          log_dir: Path) -> Child:
     argv = [PY, "-m", "swarm_cli.main", "peer", "--secure", str(fleet_dir), "--robot", robot,
             "--log-json", "--summary-every", "0", "--weights", bank, "--no-multicast-scouting",
             "--listen", listen]
     if connect:
         argv += ["--connect", connect]
-    return Proc(robot, argv, log_dir)
+    return spawn(robot, argv, log_dir)
 
 
 def _started(evs: list[dict]) -> bool:
@@ -55,7 +55,7 @@ def test_outsiders_and_an_impersonator_get_nothing(fleet_dir, other_fleet_dir, b
                                               .get("r2", {}).get("rejected_by_reason")
                                               )[1], 30)
     finally:
-        assert peer.close() == 0
+        assert peer.stop() == 0
 
     member = res["member r3"]
     assert member.seen_by_watcher == {f"{F}/robot/r3/probe": 200, f"{F}/robot/r2/vote/1": 0}
@@ -84,7 +84,7 @@ def test_a_peer_whose_handshakes_all_fail_says_so(fleet_dir, other_fleet_dir, ba
             line = poll_until(lambda: [ln for ln in stray.stderr_tail(4000).splitlines()
                                        if "every TLS handshake fails" in ln], 30)
         finally:
-            assert stray.close() == 0
+            assert stray.stop() == 0
     assert hub in line[0] and "ERROR" in line[0]
 
 

@@ -16,12 +16,12 @@ from .fakes import frame_msg as synth_frame
 from .procs import (
     ROOT,
     FramePublisher,
-    Proc,
     child_env,
     endpoint,
     free_port,
     open_session,
     peer_argv,
+    spawn,
 )
 
 pytestmark = pytest.mark.timeout(180)
@@ -30,11 +30,11 @@ pytestmark = pytest.mark.timeout(180)
 def test_a_second_peer_with_a_running_robot_id_exits_2(bank_path, log_dir):
     # As in the demo: r1 listens, the others connect to it and gossip meshes them.
     hub = endpoint(free_port())
-    r1 = Proc("r1-hub", peer_argv("r1", listen=hub, weights=bank_path), log_dir)
+    r1 = spawn("r1-hub", peer_argv("r1", listen=hub, weights=bank_path), log_dir)
     first = None
     try:
         r1.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
-        first = Proc("r2-first", peer_argv("r2", listen=endpoint(0), connect=hub,
+        first = spawn("r2-first", peer_argv("r2", listen=endpoint(0), connect=hub,
                                            weights=bank_path), log_dir)
         first.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
         second = subprocess.run(
@@ -45,15 +45,15 @@ def test_a_second_peer_with_a_running_robot_id_exits_2(bank_path, log_dir):
         assert "Traceback" not in second.stderr
         assert first.p.poll() is None  # the first one goes on
         # Another fleet is another namespace: the same id is free there.
-        other = Proc("r2-other-fleet", peer_argv("r2", listen=endpoint(0), connect=hub,
+        other = spawn("r2-other-fleet", peer_argv("r2", listen=endpoint(0), connect=hub,
                                                  weights=bank_path, extra=["--fleet", "f2"]),
                      log_dir)
         try:
             other.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
         finally:
-            assert other.close() == 0
+            assert other.stop() == 0
     finally:
-        codes = [p.close() for p in (first, r1) if p is not None]
+        codes = [p.stop() for p in (first, r1) if p is not None]
     assert codes == [0, 0]
 
 
@@ -62,7 +62,7 @@ def test_a_peer_frozen_for_10_s_publishes_nothing_stale_after_it_resumes(bank_pa
     hub = endpoint(free_port())
     # A live r2 (the test's token) that never delivers, and long deadlines: r1 always has a
     # round waiting when it is frozen. A lease longer than the freeze keeps the link up.
-    peer = Proc("r1-frozen", peer_argv("r1", listen=hub, weights=bank_path,
+    peer = spawn("r1-frozen", peer_argv("r1", listen=hub, weights=bank_path,
                                        extra=["--late-frames", str(late_frames),
                                               "--deadline-ms", "1000",
                                               "--vote-deadline-ms", "1000",
@@ -111,7 +111,7 @@ def test_a_peer_frozen_for_10_s_publishes_nothing_stale_after_it_resumes(bank_pa
         if pub is not None:
             pub.stop.set()
         peer.signal(signal.SIGCONT)
-        code = peer.close()
+        code = peer.stop()
         if session is not None:
             session.close()
     assert code == 0
@@ -161,14 +161,14 @@ def test_two_holders_of_one_id_that_meet_later_both_log_it_and_the_younger_yield
     from .procs import poll_until
 
     a_ep, b_ep = endpoint(free_port()), endpoint(free_port())
-    older = Proc("r2-older", peer_argv("r2", listen=a_ep, weights=bank_path), log_dir)
+    older = spawn("r2-older", peer_argv("r2", listen=a_ep, weights=bank_path), log_dir)
     younger = None
     session = None
     pub = None
     try:
         older.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
         # Two partitions: the second r2 has no link to the first when it starts.
-        younger = Proc("r2-younger", peer_argv("r2", listen=b_ep, weights=bank_path), log_dir)
+        younger = spawn("r2-younger", peer_argv("r2", listen=b_ep, weights=bank_path), log_dir)
         younger.wait_for(lambda evs: any(e.get("event") == "start" for e in evs), 90)
         # The partition heals: a session linked to both, and gossip links the two.
         import json
@@ -208,5 +208,5 @@ def test_two_holders_of_one_id_that_meet_later_both_log_it_and_the_younger_yield
             pub.stop.set()
         if session is not None:
             session.close()
-        codes = [p.close() for p in (older, younger) if p is not None]
+        codes = [p.stop() for p in (older, younger) if p is not None]
     assert codes == [0, 0]

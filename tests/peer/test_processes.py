@@ -31,14 +31,15 @@ from swarm.consensus import consensus
 from .fakes import emb_msg, vote_msg
 from .fakes import frame_msg as synth_frame
 from .procs import (
+    Child,
     FramePublisher,
-    Proc,
     alive_robots,
     endpoint,
     free_port,
     open_session,
     peer_argv,
     poll_until,
+    spawn,
 )
 
 pytestmark = pytest.mark.timeout(120)
@@ -58,7 +59,7 @@ class Swarm:
         self.log_dir = log_dir
         self.port = free_port()
         self.hub = endpoint(self.port)
-        self.procs: dict[str, Proc] = {}
+        self.procs: dict[str, Child] = {}
         self.session = None
 
     def argv(self, robot: str) -> list[str]:
@@ -67,14 +68,14 @@ class Swarm:
         return peer_argv(robot, listen=endpoint(0), connect=self.hub, weights=self.bank,
                          extra=self.flags)
 
-    def start(self, robot: str) -> Proc:
-        p = Proc(robot, self.argv(robot), self.log_dir)
+    def start(self, robot: str) -> Child:
+        p = spawn(robot, self.argv(robot), self.log_dir)
         self.procs[robot] = p
         return p
 
     def close(self) -> None:
         for p in self.procs.values():
-            p.close()
+            p.stop()
         if self.session is not None:
             self.session.close()
 
@@ -103,7 +104,7 @@ def swarm(bank_path, log_dir):
         sw.close()
 
 
-def decisions(proc: Proc, since: float = 0.0) -> list[dict]:
+def decisions(proc: Child, since: float = 0.0) -> list[dict]:
     return [e for e in proc.kind("decision") if e["_rx"] >= since]
 
 
@@ -294,7 +295,7 @@ def test_watch_once_shows_the_fleet(swarm):
     assert "human 1:" in text and "collective-4" in text, text
 
 
-def _modes_after(proc: Proc, t: float) -> set[str]:
+def _modes_after(proc: Child, t: float) -> set[str]:
     return {e["mode"] for e in decisions(proc, t) if e["seen"]}
 
 

@@ -9,14 +9,14 @@ import pytest
 
 from codec import CodecError, decode_sample
 
-from .procs import PY, Proc, endpoint, free_port, open_session
+from .procs import PY, endpoint, free_port, open_session, spawn
 
 pytestmark = pytest.mark.timeout(60)
 
 
 def test_sim_publishes_frames_and_truth_at_10_hz(log_dir):
     port = free_port()
-    sim = Proc("sim", [PY, "-m", "swarm_cli.main", "sim", "--robots", "2", "--seconds", "2",
+    sim = spawn("sim", [PY, "-m", "swarm_cli.main", "sim", "--robots", "2", "--seconds", "2",
                        "--scenario", "1", "--seed", "4", "--wait-robots", "1", "--wait-s", "20",
                        "--no-multicast-scouting", "--listen", endpoint(port)], log_dir)
     session = None
@@ -34,7 +34,7 @@ def test_sim_publishes_frames_and_truth_at_10_hz(log_dir):
         token.undeclare()
         sub.undeclare()
     finally:
-        sim.close()
+        sim.stop()
         if session is not None:
             session.close()
     seen: dict[str, list[int]] = {}
