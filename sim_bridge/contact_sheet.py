@@ -24,9 +24,10 @@ import numpy as np
 from sim_bridge.detector import project
 from sim_bridge.frame_images import draw_detections
 from sim_bridge.humans import HumanState
-from sim_bridge.noise_study import NOISE_LEVELS, NoiseLevel
+from sim_bridge.noise_study import level_damage
 from sim_bridge.world import EXACT_WORLD, World
 from swarm.observation import FrameObservation
+from swarm.studies.noise import NOISE_LEVELS, NoiseLevel
 
 log = logging.getLogger(__name__)
 
@@ -70,7 +71,7 @@ def make_contact_sheet(out: str | Path = DEFAULT_OUT,
     frame = best_frame(scenario, robots, seed) if frame is None else frame
     rows = []
     for lv in levels:
-        w = World(scenario, robots, detector="pixels", degrade=lv.degrade(), **EXACT_WORLD)
+        w = World(scenario, robots, detector="pixels", degrade=level_damage(lv), **EXACT_WORLD)
         wf = w.reset(seed=seed)
         for _ in range(frame):
             wf = w.step()

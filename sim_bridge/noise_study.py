@@ -22,41 +22,28 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
 
 from sim_bridge.degrade import DegradeConfig
 from sim_bridge.world import EXACT_WORLD, World
+from swarm.studies.noise import NOISE_LEVELS, NoiseLevel
 
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
-class NoiseLevel:
-    blur_kernel_px: int
-    noise_std_8bit: float
-
-    def degrade(self) -> DegradeConfig:
-        return DegradeConfig(blur_kernel_px=self.blur_kernel_px,
-                             noise_std_8bit=self.noise_std_8bit)
-
-    @property
-    def name(self) -> str:
-        return f"blur {self.blur_kernel_px} noise {self.noise_std_8bit:g}"
-
-
-# Clean to nearly blind, chosen (docs/camera.md) so that failed detections rise about like the
-# paper's 28% -> 51% -> 72% -> 95% on its static 3-robot set-up.
-NOISE_LEVELS: tuple[NoiseLevel, ...] = (
-    NoiseLevel(0, 0.0), NoiseLevel(3, 70.0), NoiseLevel(3, 90.0), NoiseLevel(3, 170.0))
+def level_damage(level: NoiseLevel) -> DegradeConfig:
+    """The camera damage of one noise level, as the world applies it."""
+    return DegradeConfig(blur_kernel_px=level.blur_kernel_px,
+                         noise_std_8bit=level.noise_std_8bit)
 
 
 def measure_detection(level: NoiseLevel, scenario: int = 2, robots: int = 3, seed: int = 0,
                       seconds: float = 30.0, human: int = 1) -> dict[str, Any]:
     """Detection figures of the pixel detector at one damage level (see module doc)."""
-    w = World(scenario, robots, detector="pixels", degrade=level.degrade(), **EXACT_WORLD)
+    w = World(scenario, robots, detector="pixels", degrade=level_damage(level), **EXACT_WORLD)
     w.reset(seed=seed)
     pix, geo, confs, nodes, objects = [], [], [], [], []
     for _ in range(round(seconds * 10)):

@@ -179,7 +179,7 @@ class World:
         """The workers ``reset(seed)`` starts with, on their own: no robots, no cameras.
 
         Robots never change where a worker walks, so stepping these gives exactly the walks of
-        the episode of that seed, at a fraction of the cost (``sim_bridge.ceiling``).
+        the episode of that seed, at a fraction of the cost (``sim_bridge.true_state``).
         """
         return self._spawn_workers(_streams(np.random.SeedSequence(seed))[0])
 

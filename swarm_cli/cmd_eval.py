@@ -2,11 +2,11 @@
 
 ``swarm eval scenarios`` prints the paper's Table 1 layout for scenarios 1, 2, 3 and writes
 ``{"rows": [{"scenario": s, "gnn": ..., ...}]}`` (fractions) with ``--json``.
-``swarm eval noise`` runs the camera-noise study (sim_bridge.noise_eval, docs/camera.md).
+``swarm eval noise`` runs the camera-noise study (swarm.studies.noise, docs/camera.md).
 ``swarm eval baselines`` prints the scenario-3 model comparison (GNN, ego, collective, CVM,
 1D-CNN, collective + consensus).
 ``swarm eval ceiling`` trains a GRU on the worker's true state instead of perception: what a
-perfect view with the same window reaches (sim_bridge.ceiling).
+perfect view with the same window reaches (swarm.studies.ceiling).
 ``swarm eval association`` runs every robot's tracker and fleet ids on anonymous frames with
 pose noise and scores them against the truth (sim_bridge.association_eval, docs/association.md).
 """
@@ -75,7 +75,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--json", type=Path, default=None, metavar="PATH")
     q.set_defaults(func=run_detection)
     q = sub.add_parser("ceiling", help="a GRU on the worker's TRUE state: how far perfect "
-                                       "perception takes this window (sim_bridge.ceiling)")
+                                       "perception takes this window (swarm.studies.ceiling)")
     q.add_argument("--scenario", type=int, default=3, choices=[1, 2, 3])
     q.add_argument("--seed", type=int, default=1000,
                    help="seed of the test episodes (the walks of `swarm eval scenarios --seed`)")
@@ -214,9 +214,14 @@ def run_baselines(args: argparse.Namespace) -> int:
 def run_noise(args: argparse.Namespace) -> int:
     import torch
 
-    from sim_bridge.noise_eval import NoiseEvalConfig, noise_report_markdown, run_noise_eval
-    from sim_bridge.noise_study import NOISE_LEVELS
+    from sim_bridge.noise_episodes import record_levels
     from swarm.bundle import ModelBank
+    from swarm.studies.noise import (
+        NOISE_LEVELS,
+        NoiseEvalConfig,
+        noise_report_markdown,
+        run_noise_eval,
+    )
 
     try:
         picked = args.levels or list(range(1, len(NOISE_LEVELS) + 1))
@@ -230,7 +235,7 @@ def run_noise(args: argparse.Namespace) -> int:
         return 2
     torch.set_num_threads(args.threads)
     bank = ModelBank.load(args.weights)
-    payload = run_noise_eval(bank, cfg, progress=True)
+    payload = run_noise_eval(bank, cfg, record_levels, progress=True)
     print(noise_report_markdown(cfg, payload))
     _write(args, payload)
     return 0
@@ -239,8 +244,9 @@ def run_noise(args: argparse.Namespace) -> int:
 def run_ceiling(args: argparse.Namespace) -> int:
     import torch
 
-    from sim_bridge.ceiling import CeilingConfig
-    from sim_bridge.ceiling import run_ceiling as ceiling
+    from sim_bridge.true_state import record
+    from swarm.studies.ceiling import CeilingConfig
+    from swarm.studies.registry import ON_REQUEST
     from swarm.window import WindowConfig
 
     try:
@@ -254,7 +260,7 @@ def run_ceiling(args: argparse.Namespace) -> int:
         print(f"swarm eval ceiling: {exc}", file=sys.stderr)
         return 2
     torch.set_num_threads(args.threads)
-    rows = ceiling(cfg)
+    rows = ON_REQUEST["ceiling"](cfg, record)
     sizes = sorted(set(args.train_episodes))
     runs = "" if args.repeats == 1 else f", mean (min-max) of {args.repeats} GRUs"
     print(f"Scenario {args.scenario}: a GRU on the worker's true state, window "

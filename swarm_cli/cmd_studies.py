@@ -36,9 +36,9 @@ STUDY_HELP = {
 
 
 def register_studies(sub: argparse._SubParsersAction) -> None:
-    from swarm.studies.registry import STUDIES
+    from swarm.studies.registry import OWN_COMMAND, STUDIES
 
-    for name in [*STUDIES, "all"]:
+    for name in [*(n for n in STUDIES if n not in OWN_COMMAND), "all"]:
         q = sub.add_parser(name, help=STUDY_HELP.get(name, "every study, docs/RESULTS.md and "
                                                            "the figures"))
         q.add_argument("--seed", type=int, default=1000, help="seed of the fresh episodes")
@@ -92,11 +92,14 @@ def make_source(workers: int | None, progress: bool) -> Any:
 
 def _context(args: argparse.Namespace) -> Any:
     from sim_bridge.episodes import GENERATOR_VERSION
+    from sim_bridge.noise_episodes import record_levels
     from swarm.studies.context import StudyContext, TrainBudget
 
     opts: dict[str, Any] = {"drop": getattr(args, "drop", None),
                             "scenario": getattr(args, "loss_scenario", None),
-                            "loss_episodes": getattr(args, "loss_episodes", None)}
+                            "loss_episodes": getattr(args, "loss_episodes", None),
+                            "noise_episodes": getattr(args, "noise_episodes", None),
+                            "workers": args.workers}
     return StudyContext(
         source=make_source(args.workers, not args.no_progress), seed=args.seed,
         episodes=args.episodes, bank_path=args.weights, out=args.out, cache_dir=args.cache,
@@ -104,7 +107,8 @@ def _context(args: argparse.Namespace) -> Any:
                           budget_s=args.train_budget_s, seed=args.train_seed,
                           gcn_epochs=args.train_epochs[0], gru_epochs=args.train_epochs[1],
                           cnn_epochs=args.train_epochs[2]),
-        progress=not args.no_progress, options=opts, data_version=GENERATOR_VERSION)
+        progress=not args.no_progress, options=opts, data_version=GENERATOR_VERSION,
+        sources={"noise_levels": record_levels})
 
 
 def _command(argv_study: str, args: argparse.Namespace) -> str:
@@ -115,23 +119,6 @@ def _command(argv_study: str, args: argparse.Namespace) -> str:
     if argv_study in ("loss", "all") and getattr(args, "loss_episodes", None):
         parts += ["--loss-episodes", str(args.loss_episodes)]
     return shlex.join(parts)
-
-
-def _noise_study(args: argparse.Namespace) -> Any:
-    """The camera-noise study (issue 6) as one more study of ``all``. It renders camera
-    images, so it lives with the simulator (sim_bridge.noise_eval), which swarm.studies must
-    not import: it joins here, at the command line."""
-    from sim_bridge.noise_eval import NoiseEvalConfig, noise_report_markdown, run_noise_eval
-    from swarm.bundle import ModelBank
-    from swarm.studies.context import StudyResult
-
-    cfg = NoiseEvalConfig(seed=args.seed, episodes=args.noise_episodes, workers=args.workers)
-    payload = run_noise_eval(ModelBank.load(args.weights), cfg,
-                             progress=not args.no_progress)
-    md = noise_report_markdown(cfg, payload)
-    cmd = shlex.join(["swarm", "eval", "noise", "--seed", str(args.seed), "--episodes",
-                      str(args.noise_episodes)])
-    return StudyResult("noise", payload, md, command=cmd)
 
 
 def run_study(args: argparse.Namespace) -> int:
@@ -145,7 +132,8 @@ def run_study(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"swarm eval {args.study_name}: {exc}", file=sys.stderr)
         return 2
-    names = list(STUDIES) if args.study_name == "all" else [args.study_name]
+    names = [n for n in STUDIES if not (n == "noise" and args.skip_noise)] \
+        if args.study_name == "all" else [args.study_name]
     results, timings = [], {}
     for name in names:
         t0 = time.perf_counter()
@@ -155,19 +143,12 @@ def run_study(args: argparse.Namespace) -> int:
             print(f"swarm eval {name}: {exc}", file=sys.stderr)
             return 1
         timings[name] = time.perf_counter() - t0
-        res.command = _command(name, args)
+        res.command = res.command or _command(name, args)
         res.payload["seconds"] = round(timings[name], 1)
         results.append(res)
         print(f"\n## {name} ({timings[name]:.0f} s)\n\n{res.markdown}\n", flush=True)
         for f in res.figures:
             print(f"figure: {f}")
-    if args.study_name == "all" and not args.skip_noise:
-        t0 = time.perf_counter()
-        res = _noise_study(args)
-        timings["noise"] = time.perf_counter() - t0
-        res.payload["seconds"] = round(timings["noise"], 1)
-        results.append(res)
-        print(f"\n## noise ({timings['noise']:.0f} s)\n\n{res.markdown}\n", flush=True)
     payload = results[0].payload if len(results) == 1 else {r.name: r.payload for r in results}
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -87,6 +87,9 @@ class StudyContext:
     # Version of the episode generator behind ``source`` (the CLI passes sim_bridge's
     # GENERATOR_VERSION): part of every cached bank's key, so new simulated data retrains.
     data_version: str = ""
+    # What a study needs from the simulator beyond episodes, by name (the CLI wraps sim_bridge):
+    # "noise_levels", the noise study's LevelSource (swarm.studies.noise).
+    sources: dict[str, Any] = field(default_factory=dict)
     _episodes: dict[EpisodeRequest, list[Episode]] = field(default_factory=dict, repr=False)
     _bank: ModelBank | None = field(default=None, repr=False)
 

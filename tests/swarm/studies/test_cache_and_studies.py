@@ -9,6 +9,7 @@ from swarm.studies import cache
 from swarm.studies.cache import CacheError, Variant, get_bank
 from swarm.studies.registry import STUDIES
 from tests.swarm.conftest import TINY
+from tests.swarm.synth import make_episode
 
 
 class Evil:
@@ -50,14 +51,25 @@ EXPECTED_KEYS = {
     "window": {"seconds", "ego_t", "collective_t", "collective_h"},
     "frames": {"frames", "ego_t", "collective_t", "collective_h"},
     "humans": {"robot", "model", "human", "colour", "acc"},
+    "noise": {"blur", "noise", "ego_robot", "frames", "failed_detections",
+              "human_detection_rate", "detection_conf", "mean_nodes", "gnn", "ego", "ego_conf",
+              "consensus", "gnn_seen", "ego_seen", "vote", "consensus_covered",
+              "peers_human_detection_rate", "level"},
 }
+
+
+def synthetic_levels(cfg, seed: int) -> list:
+    """The noise study's LevelSource on synthetic episodes: the same episode at every level."""
+    return [make_episode(seed=seed % 1000, robots=cfg.robots) for _ in cfg.levels]
 
 
 @pytest.mark.parametrize("name", list(STUDIES))
 def test_every_study_writes_its_json_shape(name, ctx, fast_training):
     ctx.train = type(ctx.train)(episodes=2, budget_s=1.0)
     ctx.options = {"max_robots": 3, "window": (1.0, 2.0), "frames": (3, 10),
-                   "drop": (0.0, 0.5), "scenarios": (1, 2, 3)}
+                   "drop": (0.0, 0.5), "scenarios": (1, 2, 3), "noise_episodes": 1,
+                   "workers": 1}
+    ctx.sources = {"noise_levels": synthetic_levels}
     res = STUDIES[name](ctx)
     payload = json.loads(json.dumps(res.payload))  # JSON-serialisable
     assert res.markdown.count("|") > 8

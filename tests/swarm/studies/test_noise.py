@@ -6,9 +6,15 @@ import json
 
 import pytest
 
-from sim_bridge.noise_eval import ROW_KEYS, NoiseEvalConfig, noise_table_markdown, run_noise_eval
-from sim_bridge.noise_study import NOISE_LEVELS
+from sim_bridge.noise_episodes import record_levels
 from swarm.bundle import ModelBank
+from swarm.studies.noise import (
+    NOISE_LEVELS,
+    ROW_KEYS,
+    NoiseEvalConfig,
+    noise_table_markdown,
+    run_noise_eval,
+)
 
 
 def test_config_rejects_an_ego_robot_outside_the_swarm():
@@ -20,7 +26,7 @@ def test_tiny_noise_study_has_the_papers_rows_and_damage_fails_detections():
     # Seed 0's first seconds: the ego robot r1 sees the worker on a clean camera.
     cfg = NoiseEvalConfig(seed=0, episodes=1, seconds=3.0, workers=1,
                           levels=(NOISE_LEVELS[0], NOISE_LEVELS[-1]))
-    out = run_noise_eval(ModelBank.load(), cfg)
+    out = run_noise_eval(ModelBank.load(), cfg, record_levels)
     json.dumps(out)  # plain JSON
     clean, worst = out["rows"]
     for row in out["rows"]:

@@ -3,17 +3,10 @@ import re
 import numpy as np
 import pytest
 
-from sim_bridge.ceiling import (
-    POSTURES,
-    CeilingConfig,
-    Track,
-    record_tracks,
-    repeat_seed,
-    run_ceiling,
-    windows,
-)
+from sim_bridge.true_state import POSTURES, record, record_tracks
 from sim_bridge.world import World
-from swarm.seeds import episode_seeds
+from swarm.seeds import episode_seeds, repeat_seed
+from swarm.studies.ceiling import CeilingConfig, Track, run_ceiling, windows
 from swarm.window import WindowConfig
 
 
@@ -61,7 +54,7 @@ def test_repeats_report_the_mean_and_range_of_differently_initialised_grus():
     cfg = CeilingConfig(scenario=1, seconds=10.0, train_episodes=(3,), test_episodes=1,
                         epochs=1, max_steps_per_epoch=2, repeats=3,
                         feature_sets=(("position",),))
-    (row,) = run_ceiling(cfg)
+    (row,) = run_ceiling(cfg, record)
     accs = row["accuracies"]
     assert len(accs) == 3 and len(row["epochs"]) == 3
     assert row["accuracy"] == pytest.approx(np.mean(accs))
@@ -74,7 +67,7 @@ def test_a_tiny_ceiling_learns_more_than_the_commonest_label():
     cfg = CeilingConfig(scenario=1, seconds=30.0, train_episodes=(8,), test_episodes=3,
                         epochs=4, max_steps_per_epoch=40,
                         feature_sets=(("position", "heading", "motion"),))
-    (row,) = run_ceiling(cfg)
+    (row,) = run_ceiling(cfg, record)
     assert row["features"] == "position+heading+motion" and row["train_episodes"] == 8
     world = World(1)
     labels = np.concatenate([t.labels for s in episode_seeds(cfg.test_seed, 3)

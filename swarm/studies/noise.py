@@ -7,7 +7,8 @@ peers' stay clean. That reading fits the paper's figures: its ego accuracy colla
 while its consensus barely moves (92 -> 88), which is what happens when the robot whose ego
 model is scored goes blind and its neighbours still see. The same episode seeds run at every
 level, so only the damage differs (``record_levels``: one run of the world, the ego robot's clean
-image damaged at every level). The bank is evaluated in process (swarm.evaluate, no loss).
+image damaged at every level, in ``sim_bridge.noise_episodes``, handed in as a
+:class:`LevelSource`). The bank is evaluated in process (swarm.evaluate, no loss).
 
 Every figure is of the ego robot, over **every frame** of every episode (T frames x humans):
 
@@ -27,31 +28,44 @@ Every figure is of the ego robot, over **every frame** of every episode (T frame
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 import os
+import shlex
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from multiprocessing import get_context
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from tqdm import tqdm
 
-from sim_bridge.degrade import degrade
-from sim_bridge.episodes import frames_to_episode
-from sim_bridge.identity import true_ids
-from sim_bridge.noise_study import NOISE_LEVELS, NoiseLevel
-from sim_bridge.world import EXACT_WORLD, FPS, World, WorldFrame
 from swarm.bundle import ModelBank
 from swarm.data.episode import Episode
 from swarm.evaluate import EpisodePredictions, predict_episode
 from swarm.seeds import episode_seeds, noise_study_seed
+from swarm.studies.context import StudyContext, StudyResult
 
 log = logging.getLogger(__name__)
+
+@dataclass(frozen=True)
+class NoiseLevel:
+    """One damage level of the ego robot's camera: box blur and Gaussian noise (8-bit std)."""
+
+    blur_kernel_px: int
+    noise_std_8bit: float
+
+    @property
+    def name(self) -> str:
+        return f"blur {self.blur_kernel_px} noise {self.noise_std_8bit:g}"
+
+
+# Clean to nearly blind, chosen (docs/camera.md) so that failed detections rise about like the
+# paper's 28% -> 51% -> 72% -> 95% on its static 3-robot set-up.
+NOISE_LEVELS: tuple[NoiseLevel, ...] = (
+    NoiseLevel(0, 0.0), NoiseLevel(3, 70.0), NoiseLevel(3, 90.0), NoiseLevel(3, 170.0))
 
 # Keys of a row that are fractions (the table prints them as percent).
 ROW_KEYS = ("failed_detections", "detection_conf", "mean_nodes", "human_detection_rate", "gnn",
@@ -136,56 +150,16 @@ def level_row(level: NoiseLevel, episodes: Sequence[Episode],
     }
 
 
-_WORLDS: dict[tuple[int, int], World] = {}
+class LevelSource(Protocol):
+    """One episode per level of ``cfg`` from the simulator episode ``seed`` (the same walks,
+    only the ego robot's camera damage differs): ``sim_bridge.noise_episodes.record_levels``.
+    Picklable (a module-level function): the episodes are recorded in worker processes."""
+
+    def __call__(self, cfg: NoiseEvalConfig, seed: int) -> list[Episode]: ...
 
 
-def record_levels(cfg: NoiseEvalConfig, seed: int) -> list[Episode]:
-    """One episode per level from ONE run of the world: every camera is rendered and detected
-    once, clean; the ego robot's image is then damaged at each level (its own seeded noise
-    stream per level) and detected again. The peers' detections are the same at every level
-    by construction (static robots, their own clean cameras), and the work is ~3x less than
-    one world per level."""
-    key = (cfg.scenario, cfg.robots)
-    world = _WORLDS.get(key)
-    if world is None:
-        world = _WORLDS[key] = World(cfg.scenario, cfg.robots, 1, detector="pixels",
-                                             **EXACT_WORLD)
-    if world.cfg.robots_move:
-        raise ValueError("the noise study needs static robots (scenario 1 or 2): a moving "
-                         "robot's path would depend on what its damaged camera saw")
-    r = world.robot_ids.index(cfg.ego_robot)
-    rngs = [np.random.default_rng(s)
-            for s in np.random.SeedSequence([seed, 0xDA3A9E]).spawn(len(cfg.levels))]
-    frames: list[list[WorldFrame]] = [[] for _ in cfg.levels]
-    wf = world.reset(seed=seed)
-    for k in range(round(cfg.seconds * FPS)):
-        if k:
-            wf = world.step()
-        robot = world.robots[r]
-        base = [dataclasses.replace(o, image=None) for o in wf.observations]
-        for i, (level, rng) in enumerate(zip(cfg.levels, rngs, strict=True)):
-            dmg = level.degrade()
-            obs = list(base)
-            if not dmg.clean:
-                img = degrade(wf.images[r], dmg, rng)
-                obs[r] = world.pixel_detector.detect(robot.id, wf.frame, wf.t_s, robot.pose,
-                                                     world.rig.camera, img)
-            # The world has oracle ids: each row's track is its worker, re-detected rows too.
-            frames[i].append(dataclasses.replace(wf, observations=obs, images=None,
-                                                 det_truth=[true_ids(o) for o in obs]))
-    episodes = []
-    for level, fr in zip(cfg.levels, frames, strict=True):
-        ep = frames_to_episode(world, fr, seed)
-        ep.meta.update(blur=level.blur_kernel_px, noise=level.noise_std_8bit,
-                       damage={rid: ([level.blur_kernel_px, level.noise_std_8bit]
-                                     if rid == cfg.ego_robot else [0, 0.0])
-                               for rid in world.robot_ids})
-        episodes.append(ep)
-    return episodes
-
-
-def run_noise_eval(bank: ModelBank, cfg: NoiseEvalConfig, progress: bool = False
-                   ) -> dict[str, Any]:
+def run_noise_eval(bank: ModelBank, cfg: NoiseEvalConfig, record_levels: LevelSource,
+                   progress: bool = False) -> dict[str, Any]:
     """Record the episodes (same seeds at every level), evaluate ``bank``; the JSON payload."""
     t0 = time.perf_counter()
     seeds = episode_seeds(cfg.episode_seed, cfg.episodes)
@@ -269,3 +243,14 @@ def noise_report_markdown(cfg: NoiseEvalConfig, payload: dict[str, Any]) -> str:
             f"{cfg.robots} robots, {cfg.episodes} x {cfg.seconds:g} s episodes per level, "
             f"seed {cfg.seed}, pixel detector ({payload['elapsed_s']:.0f} s). Ours (paper).\n\n"
             + noise_table_markdown(payload["rows"]))
+
+
+def run(ctx: StudyContext) -> StudyResult:
+    """The study as ``swarm eval all`` runs it: ``ctx.sources["noise_levels"]`` records the
+    episodes, ``noise_episodes`` (default 6) per level, seed ``ctx.seed``."""
+    episodes = ctx.option("noise_episodes", 6)
+    cfg = NoiseEvalConfig(seed=ctx.seed, episodes=episodes, workers=ctx.option("workers", None))
+    payload = run_noise_eval(ctx.bank(), cfg, ctx.sources["noise_levels"], progress=ctx.progress)
+    cmd = shlex.join(["swarm", "eval", "noise", "--seed", str(ctx.seed), "--episodes",
+                      str(episodes)])
+    return StudyResult("noise", payload, noise_report_markdown(cfg, payload), command=cmd)

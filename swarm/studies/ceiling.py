@@ -1,11 +1,12 @@
 """How far a perfect view takes the prediction: a GRU on the worker's TRUE state.
 
 ``swarm eval ceiling``. The bank's models see a worker through detections: boxes, keypoints,
-estimated floor positions. This study removes perception: it steps the simulated workers alone
-(no robots, no cameras; ``World.workers``, the same walks as the episodes of the same seeds),
-reads their true state every frame and trains a GRU of the bank's size on windows of that state,
-the same window as the bank's (2 s, 10 frames by default), to predict the frame's label. It is
-scored on every frame of fresh test episodes.
+estimated floor positions. This study removes perception: the simulator steps its workers alone
+(no robots, no cameras; ``sim_bridge.true_state``, the same walks as the episodes of the same
+seeds) and hands in their true state every frame as :class:`Track` s (a :class:`TrackSource`,
+so that ``swarm`` does not import the simulator); the study trains a GRU of the bank's size on
+windows of that state, the same window as the bank's (2 s, 10 frames by default), to predict
+the frame's label. It is scored on every frame of fresh test episodes.
 
 What the GRU may see comes in blocks, added one at a time (``FEATURE_SETS``):
 
@@ -35,15 +36,12 @@ import logging
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from sim_bridge.humans import DT_S, HumanState
-from sim_bridge.skeleton import Posture
-from sim_bridge.world import World
-from swarm.features import WORLD_SCALE_M
 from swarm.nn.temporal import WindowGRU
 from swarm.seeds import check_disjoint, episode_seeds, repeat_seed
 from swarm.training_loop import FitConfig, fit
@@ -51,7 +49,6 @@ from swarm.window import WindowConfig
 
 log = logging.getLogger(__name__)
 
-POSTURES = list(Posture)
 FEATURE_SETS: tuple[tuple[str, ...], ...] = (
     ("position",),
     ("position", "heading"),
@@ -112,36 +109,12 @@ class Track:
         return np.concatenate([self.blocks[n] for n in names], axis=1)
 
 
-def state_blocks(s: HumanState, work_spots: np.ndarray) -> dict[str, np.ndarray]:
-    """The feature blocks of one worker's state (docstring table)."""
-    posture = np.zeros(len(POSTURES), np.float32)
-    posture[POSTURES.index(s.posture)] = 1.0
-    dist = np.linalg.norm(work_spots - s.xy, axis=1)
-    return {
-        "position": np.concatenate([s.xy / WORLD_SCALE_M, dist / WORLD_SCALE_M]),
-        "heading": np.array([np.cos(s.body_yaw), np.sin(s.body_yaw),
-                             np.cos(s.head_yaw), np.sin(s.head_yaw)]),
-        "motion": np.array([s.speed_mps, float(s.walking)]),
-        "posture": posture,
-    }
+class TrackSource(Protocol):
+    """Every worker of the episode ``seed`` of ``scenario`` with ``humans`` workers, ``seconds``
+    long, as true-state tracks (``sim_bridge.true_state.record``)."""
 
-
-def record_tracks(world: World, seed: int, seconds: float) -> list[Track]:
-    """Every worker of the episode ``seed`` of ``world``, stepped without robots or cameras."""
-    workers = world.workers(seed)
-    spots = np.array([st.work_spot for st in world.layout.stations], dtype=np.float64)
-    rows: list[list[dict[str, np.ndarray]]] = [[] for _ in workers]
-    labels: list[list[int]] = [[] for _ in workers]
-    for t in range(round(seconds / DT_S)):
-        if t:
-            for w in workers:
-                w.step()
-        for i, w in enumerate(workers):
-            s = w.state()
-            rows[i].append(state_blocks(s, spots))
-            labels[i].append(s.label)
-    return [Track({k: np.stack([r[k] for r in rs]).astype(np.float32) for k in rs[0]},
-                  np.asarray(lab, dtype=np.int64)) for rs, lab in zip(rows, labels, strict=True)]
+    def __call__(self, scenario: int, humans: int, seed: int, seconds: float
+                 ) -> list[Track]: ...
 
 
 # (N, F, D) window inputs and (N,) labels of one split.
@@ -200,21 +173,19 @@ def _fit_gru(train: Split, val: Split, test: Split, desc: str, cfg: CeilingConfi
             "seconds": time.perf_counter() - t0}
 
 
-def run_ceiling(cfg: CeilingConfig) -> list[dict[str, object]]:
+def run_ceiling(cfg: CeilingConfig, record: TrackSource) -> list[dict[str, object]]:
     """Rows of (feature set, training episodes, test accuracy), feature sets x sizes.
 
     ``accuracy`` is the mean over ``cfg.repeats`` GRUs, ``accuracies`` each one's,
     ``accuracy_min`` / ``accuracy_max`` their range and ``epochs`` each one's epoch count.
     """
-    world = World(cfg.scenario, num_humans=cfg.humans)
     t0 = time.perf_counter()
     biggest = max(cfg.train_episodes)
     train_seeds = episode_seeds(cfg.train_seed, biggest)
     test_seeds = episode_seeds(cfg.test_seed, cfg.test_episodes)
     check_disjoint(train_seeds, test_seeds, "swarm eval ceiling")
-    pool = [record_tracks(world, s, cfg.seconds) for s in train_seeds]
-    test = [t for s in test_seeds
-            for t in record_tracks(world, s, cfg.seconds)]
+    pool = [record(cfg.scenario, cfg.humans, s, cfg.seconds) for s in train_seeds]
+    test = [t for s in test_seeds for t in record(cfg.scenario, cfg.humans, s, cfg.seconds)]
     log.info("recorded %d + %d episodes of true state in %.0f s", biggest, cfg.test_episodes,
              time.perf_counter() - t0)
     rows: list[dict[str, object]] = []
