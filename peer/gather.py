@@ -1,60 +1,35 @@
-"""Per-frame collection of the other robots' embeddings and votes, with deadlines.
+"""One robot's rounds: for each own frame, gather the peers' embeddings, vote, gather their
+votes, conclude. Read one round from the first message to the decision:
 
-A robot's work on frame k runs in two gathering phases:
+1. Our frame k arrives and is embedded: :meth:`FrameGather.start` opens a :class:`Round` in
+   state ``GATHERING_EMBEDDINGS``. It expects every peer alive then; messages of frame k that
+   came before our frame (buffered) join it.
+2. A peer's ``seen`` (docs/wire.md; the humans it sees in k, sent before its GCN runs) says
+   exactly what to wait for from it: its embeddings of the humans we see too (none: it is
+   not waited for), and later its votes. A peer with no ``seen`` yet is *silent* (lost, late,
+   or a tool that never sends one): silence cannot be told from delay, so a silent peer is
+   waited for long only if it is *likely* to deliver (it did in the previous round: sight
+   changes slowly; with no previous round, or a peer set changed since, every peer is).
+3. :meth:`FrameGather.ready` returns "decide" once nobody is waited for any more (how long one
+   peer is waited for: :func:`wait_until`, the one rule). The caller decides (ego or
+   collective-n), votes and calls :meth:`Round.start_votes`: state ``GATHERING_VOTES``.
+4. Votes are expected from announced peers that see someone and from silent peers heard this
+   round (an embedding that comes late still announces a vote) or that voted last round.
+   "conclude" once nobody is waited for; the caller runs the consensus and ``finish``es the
+   round: state ``DONE``.
 
-1. **embeddings**: from the moment its own frame k arrives (and is embedded) it waits for the
-   other *live* robots' embeddings (membership snapshot taken then) of the humans it sees;
-   then it decides (ego or collective-n) and votes;
-2. **votes**: it waits for the votes of the robots expected to vote; then it runs the
-   consensus.
-
-**Announced peers.** Every robot publishes a small ``seen`` message (docs/wire.md) as soon as
-its frame arrives, before its GCN runs: the humans it sees in that frame. Once peer j's
-``seen`` for frame k is here, phase 1 waits for exactly the embeddings j announced of humans
-we see too (nothing we need: j is not waited for at all), and phase 2 for j's votes on every
-human it announced (none: j is not expected to vote). An announced message that does not come
-was lost or is slow: it is waited for like a *likely* one below (fixed: to the deadline;
-adaptive: the likely margin).
-
-**Silent peers** (no ``seen`` for frame k: lost, late, or a tool that never sends it). A robot
-that does not see a human sends nothing for it, and a lost message never comes, so silence
-cannot be told from delay; the waits are bounded in two ways.
-
-* **Fixed** (``grace`` given, e.g. ``--grace-ms``): a peer that delivered (or announced) a
-  human in the previous round (*likely*: sight changes slowly) is waited for up to
-  ``deadline``, any other live peer up to ``grace`` after our own frame; in phase 2 every
-  expected voter up to ``vote_deadline``. With ``grace == deadline`` every live peer is
-  waited for to the deadline: with no loss, exactly what an in-process run computes.
-* **Adaptive** (default): robots process one frame at the same time, so their messages of a
-  round arrive close together. A pending peer is waited for until a margin after the latest
-  embedding arrival of the round (or our own start / vote): a *likely* one for
-  ``1.5 x p99(lag) + 1 ms``, lag being how long after our own frame the peers' embeddings
-  have been arriving (late ones included), the others for the *straggle* margin
-  ``1.5 x p95(spread) + 0.5 ms``, spread being last minus first arrival among the peers in a
-  round (the spread of the lags until enough such rounds were seen). Both within [1-2 ms,
-  deadline]; until ten lags have been seen, the fixed rule with ``grace = deadline`` applies.
-
-With no previous round (first frame, or a peer joined since) every live silent peer counts as
-likely. When we see nobody, "delivered" means any embedding of that peer for the frame.
-Phase 2 expects a vote from every announced peer that sees someone, and from every silent
-peer heard (on each human it embedded; an embedding that comes late still announces a vote)
-or that voted in the previous round (its embedding may have been lost); with no voter to
-expect, no vote yet and some peer silent, the adaptive rule still gives a robot that just came
-into view a likely margin to vote. The vote deadline counts from the later of our vote and the
-phase-1 deadline (a peer may still be gathering until then); a voter whose vote would be our
-only one for a human (we do not see it, nobody else voted) is waited for to that deadline.
-Everything that arrives before a phase ends is used.
-
-Messages for a frame whose own frame has not arrived yet are buffered (bounded by the guard's
-future window and by ``max_pending``); messages for a round already finished count as late
-(an embedding is late once phase 1 is over; a ``seen`` or a vote only once the round is).
-Nothing here touches Zenoh or a clock of its own: the caller passes ``now``.
+Everything that arrives before a state ends is used. An embedding after phase 1, or anything
+after ``DONE``, counts as late; a ``seen`` in phase 2 is not (it names the votes to wait for).
+Messages of a frame whose own frame has not come yet are buffered (bounded by the guard's
+future window and by ``max_pending``). Nothing here touches Zenoh or a clock: the caller
+passes ``now``.
 """
 
 from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from enum import Enum, StrEnum
 from typing import Any
 
 import numpy as np
@@ -62,15 +37,85 @@ import numpy as np
 EMB = "embedding"
 VOTE = "vote"
 SEEN = "seen"  # payload: the frozenset of humans the robot announced
-PHASE_EMB = "emb"
-PHASE_VOTE = "vote"
-PHASE_DONE = "done"
-ANY = -1  # key of `likely` for "any human" (used when this robot sees nobody)
-VOTED = -2  # key of `likely` for "voted on any human" (phase 2)
+
+
+class State(StrEnum):
+    """Where a round is; a ``str`` so that it reads as its short name in logs."""
+
+    GATHERING_EMBEDDINGS = "emb"
+    GATHERING_VOTES = "vote"
+    DONE = "done"
+
+
+class Why(Enum):
+    """Why a peer is still waited for; it sets how long (:func:`wait_until`)."""
+
+    LIKELY = "likely"      # phase 1: announced, or silent but delivered last round
+    UNLIKELY = "unlikely"  # phase 1: silent and did not deliver last round
+    HEARD = "heard"        # phase 2: announced or embedded this round
+    ONLY = "only"          # phase 2: its vote would be our only one for some human
+    PREV = "prev"          # phase 2: silent, only voted last round
+    ANYONE = "anyone"      # phase 2, adaptive: no voter known, no vote yet, someone silent
+
+
+def wait_until(rnd: Round, why: Why) -> float:
+    """Until when ``rnd`` waits for a peer pending for reason ``why``.
+
+    Fixed mode (``--grace-ms`` given)::
+
+        phase 1:  LIKELY   -> t_start + deadline_s            (rnd.deadline)
+                  UNLIKELY -> t_start + grace_s               (rnd.grace_deadline)
+        phase 2:  any      -> vote_end = max(t_emb_done, rnd.deadline) + vote_deadline_s
+
+    Adaptive mode (the default), a margin after the latest arrival, never past the hard end::
+
+        phase 1:  min(rnd.deadline, a1 + m)    a1 = latest embedding arrival (t_start if none)
+        phase 2:  ONLY   -> vote_end
+                  HEARD, PREV -> min(vote_end, a2 + m)   a2 = max(t_emb_done, latest vote)
+                  ANYONE -> min(vote_end, t_emb_done + m_likely)
+
+        m = m_likely for LIKELY, HEARD; m_unlikely for UNLIKELY, PREV
+        m_likely   = clamp(1.5 p99(lag) + 1 ms, grace_min, deadline_s)
+        m_unlikely = clamp(1.5 p95(spread) + 0.5 ms, 1 ms, m_likely)
+
+    lag: how long after our own frame the peers' embeddings arrive; spread: last minus first
+    arrival among the peers of a round (:meth:`FrameGather.margins`). The vote end counts from
+    the phase-1 deadline at least, as a peer may still be gathering until then; an ONLY voter
+    gets the whole of it, without its vote we would have no decision for that human.
+    """
+    if why in (Why.LIKELY, Why.UNLIKELY):
+        if not rnd.adaptive:
+            return rnd.deadline if why is Why.LIKELY else rnd.grace_deadline
+        anchor = rnd.t_start if rnd.last_emb is None else rnd.last_emb
+        m = rnd.margin_likely_s if why is Why.LIKELY else rnd.margin_unlikely_s
+        return min(rnd.deadline, anchor + m)  # type: ignore[operator]
+    assert rnd.vote_deadline is not None and rnd.t_emb_done is not None
+    if not rnd.adaptive or why is Why.ONLY:
+        return rnd.vote_deadline
+    if why is Why.ANYONE:
+        return min(rnd.vote_deadline, rnd.t_emb_done + rnd.margin_likely_s)  # type: ignore
+    anchor = rnd.t_emb_done if rnd.last_vote is None else max(rnd.last_vote, rnd.t_emb_done)
+    m = rnd.margin_likely_s if why is Why.HEARD else rnd.margin_unlikely_s
+    return min(rnd.vote_deadline, anchor + m)  # type: ignore[operator]
+
+
+@dataclass(frozen=True)
+class Delivered:
+    """Who delivered what in one round: the next round's *likely* peers."""
+
+    humans: dict[int, set[str]]  # human -> peers that embedded or announced it
+    anyone: set[str]             # peers heard or sighted (the key when we see nobody)
+    voted: set[str]              # peers that voted, or sighted someone
+
+    def likely(self, robot: str, human: int | None) -> bool:
+        """``robot`` delivered ``human`` (None: anything) last round."""
+        return robot in (self.anyone if human is None else self.humans.get(human, ()))
 
 
 @dataclass
 class Round:
+    """The state of one frame's gathering (module doc, steps 1-4)."""
+
     frame: int
     t_start: float
     expected: set[str]  # other live robots when the round started (shrinks when one leaves)
@@ -78,27 +123,30 @@ class Round:
     deadline: float  # hard end of phase 1
     grace_deadline: float  # fixed mode: end of the wait for peers not likely to deliver
     vote_deadline_s: float
-    # human (or ANY, VOTED) -> peers likely to deliver it; None: every expected peer is likely
-    likely: dict[int, set[str]] | None = None
+    # What the previous round delivered; None: every expected peer is likely.
+    likely: Delivered | None = None
     # Adaptive margins after the latest arrival (None: fixed mode).
     margin_likely_s: float | None = None
     margin_unlikely_s: float | None = None
-    emb: dict[int, dict[str, Any]] = field(default_factory=dict)  # human -> robot -> payload
+    state: State = State.GATHERING_EMBEDDINGS
+    # What came: human -> robot -> payload; robots heard; robot -> humans announced.
+    emb: dict[int, dict[str, Any]] = field(default_factory=dict)
     votes: dict[int, dict[str, Any]] = field(default_factory=dict)
-    heard: set[str] = field(default_factory=set)  # robots that sent an embedding for this frame
-    seen: dict[str, frozenset[int]] = field(default_factory=dict)  # robot -> humans announced
-    last_seen: float | None = None  # latest `seen` arrival (diagnostics)
-    arrivals: dict[str, float] = field(default_factory=dict)  # robot -> first embedding
-    last_emb: float | None = None  # latest embedding arrival in phase 1
-    last_vote: float | None = None  # latest vote arrival
-    phase: str = PHASE_EMB
-    emb_timed_out: bool = False  # phase 1 ended at the hard deadline
-    vote_timed_out: bool = False  # phase 2 ended with an expected vote missing
-    missing: list[str] = field(default_factory=list)  # expected peers given up in phase 1
-    silent: list[str] = field(default_factory=list)  # expected peers with no `seen` by then
+    heard: set[str] = field(default_factory=set)
+    seen: dict[str, frozenset[int]] = field(default_factory=dict)
+    # When it came: robot -> first embedding; the latest of each kind.
+    arrivals: dict[str, float] = field(default_factory=dict)
+    last_seen: float | None = None  # (diagnostics)
+    last_emb: float | None = None  # in phase 1 only
+    last_vote: float | None = None
+    # Set by start_votes: the end of phase 1 and what it left.
     t_emb_done: float | None = None
     vote_deadline: float | None = None
     prev_voters: set[str] = field(default_factory=set)  # voted in the previous round
+    missing: list[str] = field(default_factory=list)  # expected peers given up in phase 1
+    silent: list[str] = field(default_factory=list)  # expected peers with no `seen` by then
+    emb_timed_out: bool = False  # phase 1 ended at the hard deadline
+    vote_timed_out: bool = False  # phase 2 ended with an expected vote missing
     decided: bool = False  # the caller has run its decision for this frame
     spread_taken: bool = False
 
@@ -106,7 +154,7 @@ class Round:
     def adaptive(self) -> bool:
         return self.margin_likely_s is not None and self.margin_unlikely_s is not None
 
-    # -- adding ------------------------------------------------------------------------------
+    # -- what came ---------------------------------------------------------------------------
     def add(self, kind: str, robot: str, human: int, payload: Any,
             now: float | None = None) -> None:
         t = self.t_start if now is None else max(now, self.t_start)
@@ -117,7 +165,7 @@ class Round:
         if kind == EMB:
             if robot not in self.arrivals:
                 self.arrivals[robot] = t
-            if self.phase == PHASE_EMB:
+            if self.state is State.GATHERING_EMBEDDINGS:
                 self.last_emb = t if self.last_emb is None else max(self.last_emb, t)
             self.heard.add(robot)
             self.emb.setdefault(int(human), {})[robot] = payload
@@ -133,21 +181,10 @@ class Round:
         known |= {h for h, by in self.votes.items() if robot in by}
         return known
 
-    def is_likely(self, robot: str, key: int) -> bool:
-        return self.likely is None or robot in self.likely.get(key, ())
+    def is_likely(self, robot: str, human: int | None) -> bool:
+        return self.likely is None or self.likely.likely(robot, human)
 
-    def _keys(self) -> list[int]:
-        return sorted(self.mine) if self.mine else [ANY]
-
-    # -- phase 1 -----------------------------------------------------------------------------
-    def _emb_limit(self, likely: bool) -> float:
-        """Until when a pending peer (likely or not) is waited for in phase 1."""
-        if not self.adaptive:
-            return self.deadline if likely else self.grace_deadline
-        anchor = self.t_start if self.last_emb is None else self.last_emb
-        m = self.margin_likely_s if likely else self.margin_unlikely_s
-        return min(self.deadline, anchor + m)  # type: ignore[operator]
-
+    # -- phase 1: embeddings -----------------------------------------------------------------
     def pending(self) -> list[tuple[str, bool]]:
         """(peer, likely) for every expected peer that has not delivered what we need."""
         out = []
@@ -157,35 +194,33 @@ class Round:
                 if any(j not in self.emb.get(h, {}) for h in self.seen[j] & self.mine):
                     out.append((j, True))
                 continue
-            lk = False
-            missing = False
-            for k in self._keys():
-                got = self.heard if k == ANY else self.emb.get(k, {})
-                if j not in got:
-                    missing = True
-                    lk = lk or self.is_likely(j, k)
-            if missing:
-                out.append((j, lk))
+            # Silent: every human we see (we see nobody: any embedding of this frame).
+            keys: list[int | None] = sorted(self.mine) if self.mine else [None]
+            lacking = [k for k in keys
+                       if j not in (self.heard if k is None else self.emb.get(k, {}))]
+            if lacking:
+                out.append((j, any(self.is_likely(j, k) for k in lacking)))
         return out
+
+    def _emb_waits(self) -> list[tuple[str, Why]]:
+        return [(j, Why.LIKELY if lk else Why.UNLIKELY) for j, lk in self.pending()]
 
     def waiting_for(self, now: float) -> set[str]:
         """Expected peers phase 1 still waits for at ``now``."""
-        return {j for j, lk in self.pending() if now < self._emb_limit(lk)}
+        return {j for j, why in self._emb_waits() if now < wait_until(self, why)}
 
     def emb_complete(self, now: float) -> bool:
         return not self.waiting_for(now)
 
-    # -- phase 2 -----------------------------------------------------------------------------
+    # -- phase 2: votes ----------------------------------------------------------------------
     def start_votes(self, now: float) -> None:
         """Phase 1 is over: the caller has voted; from now on wait for the peers' votes."""
-        self.phase = PHASE_VOTE
+        self.state = State.GATHERING_VOTES
         self.t_emb_done = now
         self.missing = [j for j, _ in self.pending()]
         self.silent = sorted(self.expected - set(self.seen))
-        # The peers may spend up to their own phase-1 deadline before voting: count from the
-        # later of that and now.
         self.vote_deadline = max(now, self.deadline) + self.vote_deadline_s
-        self.prev_voters = self.likely.get(VOTED, set()) if self.likely is not None else set()
+        self.prev_voters = set(self.likely.voted) if self.likely is not None else set()
 
     @property
     def voters(self) -> set[str]:
@@ -195,10 +230,9 @@ class Round:
         silent = self.expected - set(self.seen)
         return announced | (silent & (self.heard | self.prev_voters))
 
-    def _vote_pending(self) -> list[tuple[str, str]]:
-        """(voter, how) for every expected voter whose votes are incomplete; how: "only" (its
-        votes are all we could get for some human: we do not see it, nobody else voted),
-        "heard" (it announced or embedded this round) or "prev" (it only voted last round)."""
+    def _vote_waits(self) -> list[tuple[str, Why]]:
+        """(voter, why) for every expected voter whose votes are incomplete, and ("*",
+        ANYONE) when the adaptive rule gives a robot that just came into view a chance."""
         out = []
         for j in sorted(self.voters):
             known = self.humans_of(j)
@@ -207,56 +241,33 @@ class Round:
                 continue
             if j in self.heard or j in self.seen:
                 only = any(h not in self.mine and not self.votes.get(h) for h in known)
-                out.append((j, "only" if only else "heard"))
+                out.append((j, Why.ONLY if only else Why.HEARD))
             else:
-                out.append((j, "prev"))
+                out.append((j, Why.PREV))
+        if (self.adaptive and not self.voters and not any(self.votes.values())
+                and not self.expected <= set(self.seen)):
+            out.append(("*", Why.ANYONE))
         return out
-
-    def _vote_limit(self, how: str) -> float:
-        assert self.vote_deadline is not None and self.t_emb_done is not None
-        if not self.adaptive or how == "only":
-            # Without its vote we would have no decision at all: give it the whole deadline
-            # (it may still be gathering, up to its own phase-1 deadline).
-            return self.vote_deadline
-        anchor = self.t_emb_done if self.last_vote is None else max(self.last_vote,
-                                                                   self.t_emb_done)
-        m = self.margin_likely_s if how == "heard" else self.margin_unlikely_s
-        return min(self.vote_deadline, anchor + m)  # type: ignore[operator]
-
-    def _anyone_limit(self) -> float | None:
-        """Adaptive: with nobody to wait for and no vote yet (we saw nobody and heard nobody),
-        give a robot that just came into view a likely margin to vote."""
-        if (not self.adaptive or self.voters or any(self.votes.values())
-                or self.expected <= set(self.seen)):
-            return None
-        assert self.vote_deadline is not None and self.t_emb_done is not None
-        return min(self.vote_deadline, self.t_emb_done + self.margin_likely_s)  # type: ignore
 
     def vote_waiting_for(self, now: float) -> set[str]:
-        out = {j for j, how in self._vote_pending() if now < self._vote_limit(how)}
-        anyone = self._anyone_limit()
-        if anyone is not None and now < anyone:
-            out.add("*")
-        return out
+        return {j for j, why in self._vote_waits() if now < wait_until(self, why)}
 
     def vote_complete(self, now: float | None = None) -> bool:
+        """No vote waited for at ``now``; without ``now``: every expected vote is here."""
         if now is None:
-            return not self._vote_pending()
+            return not any(why is not Why.ANYONE for _, why in self._vote_waits())
         return not self.vote_waiting_for(now)
 
     # -- timing ------------------------------------------------------------------------------
     def next_wake(self, now: float) -> float | None:
         """The next moment at which this round's state can change without a message."""
-        if self.phase == PHASE_EMB:
-            ts = [self._emb_limit(lk) for _, lk in self.pending()]
-        elif self.phase == PHASE_VOTE:
-            ts = [self._vote_limit(how) for _, how in self._vote_pending()]
-            anyone = self._anyone_limit()
-            if anyone is not None:
-                ts.append(anyone)
+        if self.state is State.GATHERING_EMBEDDINGS:
+            waits = self._emb_waits()
+        elif self.state is State.GATHERING_VOTES:
+            waits = self._vote_waits()
         else:
             return None
-        future = [t for t in ts if t > now]
+        future = [t for t in (wait_until(self, why) for _, why in waits) if t > now]
         return min(future) if future else None
 
     def arrival_spread(self) -> float | None:
@@ -265,6 +276,7 @@ class Round:
         ts = [t for t in self.arrivals.values() if t <= end]
         return max(ts) - min(ts) if len(ts) >= 2 else None
 
+    # -- what the caller reads ---------------------------------------------------------------
     def emb_from(self, human: int) -> dict[str, Any]:
         return dict(self.emb.get(int(human), {}))
 
@@ -275,16 +287,15 @@ class Round:
         """Humans with a consensus to run: those we see and those others voted on."""
         return set(self.mine) | {h for h, by in self.votes.items() if by}
 
-    def delivered(self) -> dict[int, set[str]]:
-        """What the next round takes as `likely`: per human (ANY, VOTED) who delivered."""
-        out = {h: set(by) for h, by in self.emb.items()}
+    def delivered(self) -> Delivered:
+        """What the next round takes as ``likely``."""
+        humans = {h: set(by) for h, by in self.emb.items()}
         for j, hs in self.seen.items():
             for h in hs:
-                out.setdefault(h, set()).add(j)
+                humans.setdefault(h, set()).add(j)
         sighted = {j for j, hs in self.seen.items() if hs}
-        out[ANY] = self.heard | sighted
-        out[VOTED] = {j for by in self.votes.values() for j in by} | sighted
-        return out
+        return Delivered(humans=humans, anyone=self.heard | sighted,
+                         voted={j for by in self.votes.values() for j in by} | sighted)
 
 
 @dataclass
@@ -392,7 +403,7 @@ class FrameGather:
         if rnd is not None and kind == EMB and now is not None and robot not in rnd.arrivals:
             self.lags.append(max(0.0, now - rnd.t_start))
         if rnd is not None:
-            if rnd.phase == PHASE_DONE or (kind == EMB and rnd.phase == PHASE_VOTE):
+            if rnd.state is State.DONE or (kind == EMB and rnd.state is State.GATHERING_VOTES):
                 # Too late for this round's decision; an embedding is still kept: it tells who
                 # saw whom (next round's `likely`), and the caller may record it for later
                 # windows. A `seen` in phase 2 is not late: it names the votes to wait for.
@@ -425,7 +436,7 @@ class FrameGather:
             n += len(buf) - len(keep)
             self.pending[frame] = keep
         rnd = self.rounds.get(frame)
-        if rnd is not None and rnd.phase != PHASE_DONE:
+        if rnd is not None and rnd.state is not State.DONE:
             for table in (rnd.emb, rnd.votes):
                 for h in [h for h, by in table.items() if robot in by and h not in humans]:
                     del table[h][robot]
@@ -451,7 +462,7 @@ class FrameGather:
         for frame in sorted(self.rounds):
             rnd = self.rounds[frame]
             forced = force_before is not None and frame < force_before
-            if rnd.phase == PHASE_EMB:
+            if rnd.state is State.GATHERING_EMBEDDINGS:
                 complete = rnd.emb_complete(now)
                 if complete or forced or now >= rnd.deadline:
                     # Timed out: ended by the hard deadline (or a newer frame) with an expected
@@ -462,7 +473,7 @@ class FrameGather:
                 else:
                     # Keep decisions in frame order: a younger round waits for this one.
                     break
-            elif rnd.phase == PHASE_VOTE:
+            elif rnd.state is State.GATHERING_VOTES:
                 if not rnd.spread_taken:
                     rnd.spread_taken = True
                     spread = rnd.arrival_spread()
@@ -475,7 +486,7 @@ class FrameGather:
         return steps
 
     def finish(self, rnd: Round) -> None:
-        rnd.phase = PHASE_DONE
+        rnd.state = State.DONE
         self.done.append(rnd.frame)
         while len(self.done) > self.keep_done:
             self.rounds.pop(self.done.pop(0), None)
