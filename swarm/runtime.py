@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from swarm.features import get_extractor
+from swarm.extractors import get_extractor
 from swarm.graph import build_graphs
 from swarm.keypoints import KEYPOINT_DIM, observation_keypoints
 from swarm.nn.numpy_forward import NumpyGCN, NumpyWindowGRU, softmax, sub_arrays

@@ -7,6 +7,7 @@ only for the last test, which stops a peer with SIGINT.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import signal
 import time
@@ -31,14 +32,15 @@ from swarm.consensus import consensus
 from .fakes import emb_msg, vote_msg
 from .fakes import frame_msg as synth_frame
 from .procs import (
+    Child,
     FramePublisher,
-    Proc,
     alive_robots,
     endpoint,
     free_port,
     open_session,
     peer_argv,
     poll_until,
+    spawn,
 )
 
 pytestmark = pytest.mark.timeout(120)
@@ -58,7 +60,7 @@ class Swarm:
         self.log_dir = log_dir
         self.port = free_port()
         self.hub = endpoint(self.port)
-        self.procs: dict[str, Proc] = {}
+        self.procs: dict[str, Child] = {}
         self.session = None
 
     def argv(self, robot: str) -> list[str]:
@@ -67,16 +69,19 @@ class Swarm:
         return peer_argv(robot, listen=endpoint(0), connect=self.hub, weights=self.bank,
                          extra=self.flags)
 
-    def start(self, robot: str) -> Proc:
-        p = Proc(robot, self.argv(robot), self.log_dir)
+    def start(self, robot: str) -> Child:
+        p = spawn(robot, self.argv(robot), self.log_dir)
         self.procs[robot] = p
         return p
 
     def close(self) -> None:
-        for p in self.procs.values():
-            p.close()
-        if self.session is not None:
-            self.session.close()
+        # Every child is stopped even if stopping one fails (a slow reap on a loaded machine
+        # must not leave the others running).
+        with contextlib.ExitStack() as stack:
+            for p in self.procs.values():
+                stack.callback(p.stop)
+            if self.session is not None:
+                stack.callback(self.session.close)
 
 
 def start_swarm(sw: Swarm) -> Swarm:
@@ -103,7 +108,7 @@ def swarm(bank_path, log_dir):
         sw.close()
 
 
-def decisions(proc: Proc, since: float = 0.0) -> list[dict]:
+def decisions(proc: Child, since: float = 0.0) -> list[dict]:
     return [e for e in proc.kind("decision") if e["_rx"] >= since]
 
 
@@ -294,7 +299,7 @@ def test_watch_once_shows_the_fleet(swarm):
     assert "human 1:" in text and "collective-4" in text, text
 
 
-def _modes_after(proc: Proc, t: float) -> set[str]:
+def _modes_after(proc: Child, t: float) -> set[str]:
     return {e["mode"] for e in decisions(proc, t) if e["seen"]}
 
 

@@ -15,7 +15,7 @@ from ros2link import messages as M
 from ros2link import types as T
 from ros2link.keys import topic_key
 from ros2link.node import Ros2Node
-from tests.peer.procs import Proc, endpoint, free_port, open_session, peer_argv, poll_until
+from tests.peer.procs import endpoint, free_port, open_session, peer_argv, poll_until, spawn
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -46,10 +46,10 @@ def _info(session) -> dict:
 def test_bad_ros2_input_is_counted_and_the_peer_keeps_deciding(bank_path, log_dir):
     frames = _world_frames(18)
     port = free_port()
-    peer = Proc("r1-ros2", peer_argv("r1", listen=endpoint(port), weights=bank_path,
-                                      extra=["--ros2-input", "images",
-                                             # no good frame dropped late on a busy machine
-                                             "--late-frames", "15"]), log_dir)
+    peer = spawn("r1-ros2", peer_argv("r1", listen=endpoint(port), weights=bank_path,
+                                       extra=["--ros2-input", "images",
+                                              # no good frame dropped late on a busy machine
+                                              "--late-frames", "15"]), log_dir)
     session = None
     try:
         peer.wait_for(lambda ev: any(e["event"] == "start" for e in ev), 60)
@@ -101,5 +101,5 @@ def test_bad_ros2_input_is_counted_and_the_peer_keeps_deciding(bank_path, log_di
     finally:
         if session is not None:
             session.close()
-        peer.close()
+        peer.stop()
     assert np.all([peer.p.returncode in (0, None)])
