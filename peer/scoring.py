@@ -16,6 +16,7 @@ robots or more in which they all used one fleet id.
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -55,6 +56,74 @@ def fleet_truth(robots: list[str], events: dict[str, list[dict[str, Any]]], view
     return mapping, agree
 
 
+def decision_table(robots: list[str], events: dict[str, list[dict[str, Any]]]
+                   ) -> dict[tuple[int, int], dict[str, dict[str, Any]]]:
+    """(frame, human) -> robot -> that robot's decision event."""
+    table: dict[tuple[int, int], dict[str, dict[str, Any]]] = {}
+    for r in robots:
+        for e in events.get(r, []):
+            if e.get("event") == "decision":
+                table.setdefault((int(e["frame"]), int(e["human"])), {})[r] = e
+    return table
+
+
+def full_view_mode(robots: list[str], events: dict[str, list[dict[str, Any]]]) -> str:
+    """The mode of a frame every robot sees: collective-n, n capped at the banks' n_max (a
+    fleet larger than the largest model runs collective-n_max with everyone in view)."""
+    n = len(robots)
+    n_max = min((int(e["models"]["n_max"]) for r in robots for e in events.get(r, [])
+                 if e.get("event") == "start" and isinstance(e.get("models"), dict)
+                 and isinstance(e["models"].get("n_max"), int)), default=n)
+    return f"collective-{min(n, n_max)}" if n > 1 else "ego"
+
+
+def robot_row(robot: str, evs: list[dict[str, Any]], label: Callable[[int, int], int | None],
+              table: dict[tuple[int, int], dict[str, dict[str, Any]]],
+              full_view: set[tuple[int, int]], visible: set[int], frames_total: int,
+              full_mode: str) -> tuple[dict[str, Any], tuple[int, int], list[float]]:
+    """One robot's row of the summary, its (correct, scored) consensus counts and its
+    decision latencies."""
+    decs = [e for e in evs if e.get("event") == "decision"]
+    frames = {int(e["frame"]) for e in decs}
+    modes: Counter[str] = Counter(e["mode"] for e in decs if e.get("seen") and e.get("mode"))
+    own_ok = own_n = cons_ok = cons_n = 0
+    for e in decs:
+        lab = label(int(e["frame"]), int(e["human"]))
+        if lab is None:
+            continue
+        cons_n += 1
+        cons_ok += int(e["pred"]) == lab
+        if e.get("seen") and e.get("vote") is not None:
+            own_n += 1
+            own_ok += int(e["vote"]) == lab
+    lat = [float(e["latency_ms"]) for e in decs if e.get("latency_ms") is not None]
+    n_switch = sum(1 for e in evs if e.get("event") == "mode" and e.get("from") != "none")
+    final = next((e for e in reversed(evs) if e.get("event") == "summary"), {})
+    fv_mine = [fh for fh in full_view if robot in table[fh]]
+    row = {
+        "robot": robot,
+        "frames": len(frames),
+        "decided_share": _share(len(frames), frames_total),
+        "decided_share_visible": _share(len(frames & visible), len(visible)),
+        "mode_frames": dict(sorted(modes.items())),
+        "acc": _share(own_ok, own_n),
+        "consensus_acc": _share(cons_ok, cons_n),
+        "dropped": int(final.get("dropped", 0)),
+        "dropped_by_kind": final.get("dropped_by_kind", {}),
+        "rejected": int(final.get("rejected", 0)),
+        "rejected_by_reason": final.get("rejected_by_reason", {}),
+        "late": int(final.get("late", 0)),
+        "switches": n_switch,
+        "full_view_frames": len(full_view),
+        "full_view_collective": sum(1 for fh in fv_mine
+                                    if table[fh][robot].get("mode") == full_mode),
+        "collective_sizes": sorted({m for m in modes if m.startswith("collective-")},
+                                   key=lambda m: int(m.split("-")[1])),
+        "latency_ms": {"p50": _pct(lat, 50), "p99": _pct(lat, 99)},
+    }
+    return row, (cons_ok, cons_n), lat
+
+
 def summarize(robots: list[str], events: dict[str, list[dict[str, Any]]],
               truth: dict[int, dict[int, int]], *, drop: float, seconds: float,
               extra: dict[str, Any] | None = None, views: Views | None = None
@@ -70,69 +139,21 @@ def summarize(robots: list[str], events: dict[str, list[dict[str, Any]]],
         w = mapping.get((frame, human), human if views is None else None)
         return None if w is None else truth.get(frame, {}).get(w)
 
-    # (frame, human) -> robot -> decision event
-    table: dict[tuple[int, int], dict[str, dict[str, Any]]] = {}
-    for r in robots:
-        for e in events.get(r, []):
-            if e.get("event") == "decision":
-                table.setdefault((int(e["frame"]), int(e["human"])), {})[r] = e
+    table = decision_table(robots, events)
     full_view = {fh for fh, by in table.items()
                  if len(by) == n and all(by[r].get("seen") for r in robots)}
     # Frames in which at least one robot saw a human (a robot that sees always decides).
     visible = {f for (f, _h), by in table.items() if any(e.get("seen") for e in by.values())}
-    # A fleet larger than the bank's largest model runs collective-n_max with everyone in view.
-    n_max = min((int(e["models"]["n_max"]) for r in robots for e in events.get(r, [])
-                 if e.get("event") == "start" and isinstance(e.get("models"), dict)
-                 and isinstance(e["models"].get("n_max"), int)), default=n)
-    full_mode = f"collective-{min(n, n_max)}" if n > 1 else "ego"
+    full_mode = full_view_mode(robots, events)
     rows = []
-    all_cons = [0, 0]
+    cons_ok = cons_n = 0
     lat_all: list[float] = []
-    switches = 0
     for r in robots:
-        evs = events.get(r, [])
-        decs = [e for e in evs if e.get("event") == "decision"]
-        frames = {int(e["frame"]) for e in decs}
-        modes: Counter[str] = Counter(e["mode"] for e in decs if e.get("seen") and e.get("mode"))
-        own_ok = own_n = cons_ok = cons_n = 0
-        for e in decs:
-            lab = label(int(e["frame"]), int(e["human"]))
-            if lab is None:
-                continue
-            cons_n += 1
-            cons_ok += int(e["pred"]) == lab
-            if e.get("seen") and e.get("vote") is not None:
-                own_n += 1
-                own_ok += int(e["vote"]) == lab
-        all_cons[0] += cons_ok
-        all_cons[1] += cons_n
-        lat = [float(e["latency_ms"]) for e in decs if e.get("latency_ms") is not None]
+        row, (ok, scored), lat = robot_row(r, events.get(r, []), label, table, full_view,
+                                           visible, frames_total, full_mode)
+        rows.append(row)
+        cons_ok, cons_n = cons_ok + ok, cons_n + scored
         lat_all += lat
-        n_switch = sum(1 for e in evs if e.get("event") == "mode" and e.get("from") != "none")
-        switches += n_switch
-        final = next((e for e in reversed(evs) if e.get("event") == "summary"), {})
-        fv_mine = [fh for fh in full_view if r in table[fh]]
-        rows.append({
-            "robot": r,
-            "frames": len(frames),
-            "decided_share": _share(len(frames), frames_total),
-            "decided_share_visible": _share(len(frames & visible), len(visible)),
-            "mode_frames": dict(sorted(modes.items())),
-            "acc": _share(own_ok, own_n),
-            "consensus_acc": _share(cons_ok, cons_n),
-            "dropped": int(final.get("dropped", 0)),
-            "dropped_by_kind": final.get("dropped_by_kind", {}),
-            "rejected": int(final.get("rejected", 0)),
-            "rejected_by_reason": final.get("rejected_by_reason", {}),
-            "late": int(final.get("late", 0)),
-            "switches": n_switch,
-            "full_view_frames": len(full_view),
-            "full_view_collective": sum(1 for fh in fv_mine
-                                        if table[fh][r].get("mode") == full_mode),
-            "collective_sizes": sorted({m for m in modes if m.startswith("collective-")},
-                                       key=lambda m: int(m.split("-")[1])),
-            "latency_ms": {"p50": _pct(lat, 50), "p99": _pct(lat, 99)},
-        })
     everyone = [by for by in table.values() if len(by) == n]
     agree = sum(1 for by in everyone if len({int(e["pred"]) for e in by.values()}) == 1)
     fv_total = len(full_view) * n
@@ -143,8 +164,8 @@ def summarize(robots: list[str], events: dict[str, list[dict[str, Any]]],
         "frames_visible": len(visible),
         "agreement": _share(agree, len(everyone)),
         "id_agreement": id_agreement,
-        "consensus_acc": _share(all_cons[0], all_cons[1]),
-        "switches": switches,
+        "consensus_acc": _share(cons_ok, cons_n),
+        "switches": sum(row["switches"] for row in rows),
         "drop": drop,
         "seconds": seconds,
         "full_view": {"frames": len(full_view), "mode": full_mode,

@@ -142,7 +142,7 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
          secure: str | None, world: WorldOptions) -> int:
     from peer.launch import LocalSwarm
     from peer.logs import format_mode_line
-    from peer.scoring import format_table, summarize
+    from peer.scoring import summarize
 
     spec = swarm_spec(args, cam, weights, world)
     spec.secure = secure
@@ -163,8 +163,6 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
     old_int = signal.signal(signal.SIGINT, _stop)
     old_term = signal.signal(signal.SIGTERM, _stop)
     swarm = LocalSwarm(spec, on_event)
-    truth: dict[int, dict[int, int]] = {}
-    views: dict[int, dict[str, dict[int, int]]] = {}
     truth_raw: list[bytes] = []
     session = None
     memory: dict[str, dict[str, float]] = {}
@@ -202,23 +200,10 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
             session.close()
         signal.signal(signal.SIGINT, old_int)
         signal.signal(signal.SIGTERM, old_term)
-    from codec import CodecError, decode_truth
-
-    for raw in list(truth_raw):
-        try:
-            m = decode_truth(raw)
-        except CodecError:
-            continue
-        truth[m.frame] = {h.human: h.label for h in m.humans}
-        views[m.frame] = {v.robot: dict(zip(v.det.tolist(), v.human.tolist(), strict=True))
-                          for v in m.views}
+    truth, views = decode_truths(truth_raw)
     events = {r: list(c.events) for r, c in swarm.peers.items()}
     if args.log_dir:
-        args.log_dir.mkdir(parents=True, exist_ok=True)
-        for r, evs in events.items():
-            (args.log_dir / f"{r}.jsonl").write_text(
-                "".join(json.dumps(e, separators=(",", ":")) + "\n" for e in evs))
-        print(f"peer logs in {args.log_dir}")
+        write_peer_logs(args.log_dir, events)
     summary = summarize(spec.robot_ids, events, truth, views=views, drop=spec.drop,
                         seconds=spec.seconds,
                         extra={"scenario": spec.scenario, "humans": spec.humans,
@@ -232,15 +217,51 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
                                "exit_codes": codes,
                                **memory_summary(spec.robot_ids, memory),
                                "logs": str(swarm.log_dir)})
+    return report(summary, args.json, codes, swarm.log_dir)
+
+
+def decode_truths(raw: list[bytes]) -> tuple[dict[int, dict[int, int]],
+                                              dict[int, dict[str, dict[int, int]]]]:
+    """The sim's truth messages (scoring only): frame -> worker -> label, and frame -> robot
+    -> detection row -> worker. Undecodable ones are skipped."""
+    from codec import CodecError, decode_truth
+
+    truth: dict[int, dict[int, int]] = {}
+    views: dict[int, dict[str, dict[int, int]]] = {}
+    for payload in list(raw):
+        try:
+            m = decode_truth(payload)
+        except CodecError:
+            continue
+        truth[m.frame] = {h.human: h.label for h in m.humans}
+        views[m.frame] = {v.robot: dict(zip(v.det.tolist(), v.human.tolist(), strict=True))
+                          for v in m.views}
+    return truth, views
+
+
+def write_peer_logs(log_dir: Path, events: dict[str, list[dict]]) -> None:
+    """One JSON-lines file of events per robot."""
+    log_dir.mkdir(parents=True, exist_ok=True)
+    for r, evs in events.items():
+        (log_dir / f"{r}.jsonl").write_text(
+            "".join(json.dumps(e, separators=(",", ":")) + "\n" for e in evs))
+    print(f"peer logs in {log_dir}")
+
+
+def report(summary: dict, json_path: Path | None, codes: dict[str, int | None],
+           log_dir: Path) -> int:
+    """Print the table, write the JSON; exit status 1 when a process did not exit cleanly."""
+    from peer.scoring import format_table
+
     print()
     print(format_table(summary))
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(summary, indent=2))
-        print(f"\nwrote {args.json}")
+    if json_path:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(summary, indent=2))
+        print(f"\nwrote {json_path}")
     bad = {k: v for k, v in codes.items() if v not in (0, None)}
     if bad:
-        print(f"non-zero exit codes: {bad} (logs in {swarm.log_dir})", file=sys.stderr)
+        print(f"non-zero exit codes: {bad} (logs in {log_dir})", file=sys.stderr)
     return 0 if not bad else 1
 
 
