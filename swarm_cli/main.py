@@ -28,6 +28,7 @@ SUBCOMMANDS: dict[str, str] = {
     "watch": "swarm_cli.cmd_watch",
     "plot": "swarm_cli.cmd_plot",
     "fleet": "swarm_cli.cmd_fleet",
+    "router": "swarm_cli.cmd_router",
 }
 
 

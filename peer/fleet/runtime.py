@@ -114,7 +114,10 @@ def resolve_member(secure: str | Path, wanted: str | None, role: str) -> SecureM
     assert ident is not None
     if role == "robot" and ident in (SIM, WATCH):
         raise FleetError(f"{config}: member {ident!r} is not a robot")
-    if role != "robot" and ident != role:
+    if role == "router" and not any(r.get("id") == f"relay-{ident}"
+                                    for r in acl.get("rules", []) or []):
+        raise FleetError(f"{config}: member {ident!r} is not a router of the fleet")
+    if role not in ("robot", "router") and ident != role:
         raise FleetError(f"{config}: member {ident!r} cannot run as {role}")
     return SecureMember(ident, member_dir, config, _fleet_name(member_dir))
 
