@@ -220,8 +220,16 @@ def put_with_source(pub: Any, payload: bytes, seq: int) -> None:
 
 
 def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
-               on_frame: Callable[[int], None] | None = None) -> int:
-    """Publish ``cfg.seconds`` of the world at ``cfg.rate_hz``; returns the frames published."""
+               on_frame: Callable[[int], None] | None = None,
+               robot_sessions: dict[str, Any] | None = None,
+               on_truth: Callable[[TruthMsg], None] | None = None) -> int:
+    """Publish ``cfg.seconds`` of the world at ``cfg.rate_hz``; returns the frames published.
+
+    ``robot_sessions`` publishes the frames of the robots it names on their own session (a
+    site's: each site's robots get their frames through their site's router, so a cut
+    between sites does not cut a site off its cameras); the others and the truth go on
+    ``session``. ``on_truth`` sees every published TruthMsg (a local log for scoring)."""
+    robot_sessions = robot_sessions or {}
     stop = stop or threading.Event()
     world = cfg.world()
     log.info("sim: detector %s%s", cfg.detector,
@@ -232,7 +240,8 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
         if cfg.save_images_dir is not None else None
     source = FrameSource(world, cfg.seed, cfg.lookahead)
     # express: each frame leaves at once instead of waiting to be batched with others.
-    pubs = {r: session.declare_publisher(frame_key(cfg.fleet, r), express=True)
+    pubs = {r: robot_sessions.get(r, session).declare_publisher(frame_key(cfg.fleet, r),
+                                                                 express=True)
             for r in world.robot_ids}
     truth_pub = session.declare_publisher(truth_key(cfg.fleet), express=True)
     if cfg.wait_robots > 0:
@@ -259,7 +268,10 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
         for m in msgs:
             put_with_source(pubs[m.robot], encode(m, ts=time.time()), k)
         views = truth_views([o.robot for o in wf.observations], wf.det_truth)
-        truth_pub.put(encode(truth_msg(wf.frame, wf.humans, future, views=views)))
+        tm = truth_msg(wf.frame, wf.humans, future, views=views)
+        truth_pub.put(encode(tm))
+        if on_truth is not None:
+            on_truth(tm)
         published += 1
         if saver is not None:
             saver.offer(wf)

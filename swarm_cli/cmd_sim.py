@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
 import logging
+from collections.abc import Callable
+from typing import IO, Any
 
 from peer.fleet.runtime import add_secure_arg
 from peer.zenoh_args import add_zenoh_args
@@ -40,6 +44,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="with --save-images: every N-th frame only (default 10: 1 per second)")
     p.add_argument("--save-max", type=int, default=1000, metavar="N",
                    help="with --save-images: at most N images in all (default 1000)")
+    p.add_argument("--site-connect", action="append", default=[], metavar="ROBOTS=ENDPOINT",
+                   help="publish the frames of these robots (comma-separated) through their "
+                        "own client session to ENDPOINT, their site's router (repeatable; "
+                        "deploy/sites-netns.sh)")
+    p.add_argument("--truth-log", default=None, metavar="FILE",
+                   help="also write each frame's truth as one JSON line (frame, ts, per robot "
+                        "the workers it detects) to FILE, for scoring a run")
     add_secure_arg(p, "the member sim")
     add_zenoh_args(p)
     p.set_defaults(func=run)
@@ -63,18 +74,69 @@ def run(args: argparse.Namespace) -> int:
                            save_every=args.save_every, save_max=args.save_max,
                            **world_options(args).kwargs())
         cfg.world()  # a bad --layout or scenario fails here, before any session opens
+        sites = [site_connect(text) for text in args.site_connect]
+        truth_log = open_truth_log(args.truth_log)
         zconf = zenoh_config(args)
         session = open_session(zconf)
     except (ValueError, OSError) as exc:
         return usage_error("sim", str(exc))
     stop = stop_on_signals()
-    with session:
+    with session, contextlib.ExitStack() as closing:
+        if truth_log is not None:
+            closing.enter_context(truth_log)
         links = LinkWatch.for_config(session, zconf, "sim").start()
         try:
-            n = run_bridge(session, cfg, stop)
+            robot_sessions = {}
+            for robots, endpoint in sites:
+                s = open_session(site_config(args, endpoint))
+                closing.callback(s.close)
+                robot_sessions.update(dict.fromkeys(robots, s))
+            n = run_bridge(session, cfg, stop, robot_sessions=robot_sessions,
+                           on_truth=truth_writer(truth_log) if truth_log else None)
         except ValueError as exc:
             return usage_error("sim", str(exc))
         finally:
             links.stop()
     log.info("sim: published %d frames", n)
     return 0
+
+
+def site_connect(text: str) -> tuple[list[str], str]:
+    """``r1,r2=tcp/10.79.1.1:7447`` -> (["r1", "r2"], "tcp/10.79.1.1:7447")."""
+    robots, sep, endpoint = text.partition("=")
+    names = [r.strip() for r in robots.split(",") if r.strip()]
+    if not sep or not names or "/" not in endpoint:
+        raise ValueError(f"--site-connect {text}: expected ROBOTS=ENDPOINT, e.g. "
+                         "r1,r2=tcp/10.79.1.1:7447")
+    return names, endpoint.strip()
+
+
+def site_config(args: argparse.Namespace, endpoint: str) -> Any:
+    """The sim's own config (file, --secure member, --cfg), as a client of one site router."""
+    from peer.zenoh_args import zenoh_config
+
+    conf = zenoh_config(args)
+    conf.insert_json5("mode", json.dumps("client"))
+    conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
+    conf.insert_json5("listen/endpoints", json.dumps([]))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    return conf
+
+
+def open_truth_log(path: str | None) -> IO[str] | None:
+    if path is None:
+        return None
+    from pathlib import Path
+
+    from swarm_cli.errors import check_output_file
+
+    check_output_file("--truth-log", Path(path))
+    return open(path, "w")  # closed by the caller's ExitStack
+
+
+def truth_writer(out: IO[str]) -> Callable[[Any], None]:
+    def write(tm: Any) -> None:
+        seen = {v.robot: sorted({int(h) for h in v.human}) for v in tm.views}
+        out.write(json.dumps({"frame": tm.frame, "ts": round(tm.ts, 3), "seen": seen}) + "\n")
+        out.flush()
+    return write
