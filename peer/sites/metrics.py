@@ -47,9 +47,12 @@ def stalled(robot: str, seen_frames: list[int], decided: set[int], max_gap: int)
 
 def phase_report(w: Window, decisions: list[dict[str, Any]], truth: list[dict[str, Any]],
                  site_of: Callable[[str], int], robots: list[str], rate_hz: float,
-                 stall_s: float = 1.0) -> dict[str, Any]:
+                 stall_s: float = 1.0, cross_from: float | None = None) -> dict[str, Any]:
+    """``cross_from``: count cross-site decisions from then on only (the cut must first be
+    noticed: within the lease); everything else counts over the whole window."""
     decs = [d for d in decisions if d["t"] in w]
-    cross = [d for d in decs if cross_site(d.get("voters") or [], site_of)]
+    start = w.start if cross_from is None else cross_from
+    cross = [d for d in decs if d["t"] >= start and cross_site(d.get("voters") or [], site_of)]
     modes = Counter(d["mode"] for d in decs if d.get("seen") and d.get("mode"))
     frames = [tr for tr in truth if tr["ts"] in w]
     decided: dict[str, set[int]] = {r: set() for r in robots}

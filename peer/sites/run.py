@@ -48,10 +48,10 @@ class Phases:
     joined_s: float = 10.0
     partitioned_s: float = 10.0
     healed_s: float = 10.0
-    # The partitioned phase starts settle_s after the cut (0: at the cut itself, so that a
-    # cross-site decision in flight at the cut counts against it); cut_s says how long
-    # cross-site decisions went on after the cut.
-    settle_s: float = 0.0
+    # The partitioned phase starts at the cut, but counts cross-site decisions only from
+    # settle_s later: membership follows a cut within the lease (1 s), and a decision on
+    # votes that crossed just before the cut is no failure. cut_s says when the last one was.
+    settle_s: float = 1.0
     rate_hz: float = 10.0
     # Bound of every wait for processes and links (s).
     start_timeout_s: float = 240.0
@@ -280,11 +280,11 @@ def _phases(run: SitesRun, ph: Phases, run_dir: Path) -> dict[str, Any]:
     decisions = run.decisions()
     run.dump_events(run_dir / "events.jsonl")
     truth = _read_truth(truth_path)
-    windows = [metrics.Window("joined", t0, t_cut),
-               metrics.Window("partitioned", t_cut + ph.settle_s, t_heal),
-               metrics.Window("healed", t_heal, t_end)]
-    phases = [metrics.phase_report(w, decisions, truth, t.site_of, t.robots, ph.rate_hz)
-              for w in windows]
+    windows = [(metrics.Window("joined", t0, t_cut), None),
+               (metrics.Window("partitioned", t_cut, t_heal), t_cut + ph.settle_s),
+               (metrics.Window("healed", t_heal, t_end), None)]
+    phases = [metrics.phase_report(w, decisions, truth, t.site_of, t.robots, ph.rate_hz,
+                                   cross_from=since) for w, since in windows]
     cut_s, heal_s = metrics.cut_and_heal(decisions, t.site_of, t_cut, t_heal)
     return {"sites": t.sites, "robots_per_site": t.robots_per_site,
             "multicast_isolated": isolated, "phases": phases, "cut_s": cut_s, "heal_s": heal_s,

@@ -111,3 +111,13 @@ def test_a_gap_below_one_second_is_no_stall():
     assert metrics.stalled("r1", list(range(30)), set(range(30)) - set(range(5, 16)), 10)
     # frames not seen break the run: not deciding what one does not see is no stall
     assert not metrics.stalled("r1", [*range(0, 8), *range(9, 16)], set(), 10)
+
+
+def test_cross_site_count_can_start_after_the_cut_is_noticed():
+    t = Sites(2, 2)
+    decs = [_dec(10.1, "r1", 1, ["r1", "r3"]), _dec(11.5, "r1", 15, ["r1", "r2"])]
+    w = metrics.Window("partitioned", 10.0, 13.0)
+    assert metrics.phase_report(w, decs, [], t.site_of, t.robots, 10.0)[
+        "cross_site_decisions"] == 1
+    rep = metrics.phase_report(w, decs, [], t.site_of, t.robots, 10.0, cross_from=11.0)
+    assert rep["cross_site_decisions"] == 0 and rep["decisions"] == 2
