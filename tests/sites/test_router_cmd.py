@@ -64,3 +64,15 @@ def test_router_bad_flags_exit_2():
         assert p.returncode == 2, (argv, p.stderr)
         assert p.stderr.startswith("swarm router: ") and words in p.stderr, p.stderr
         assert "Traceback" not in p.stderr
+
+
+def test_secure_router_member_resolves_and_a_robot_cannot_run_as_router(tmp_path):
+    import pytest
+
+    from peer.fleet.runtime import resolve_member
+    from peer.fleet.store import FleetError, FleetSpec, init_fleet
+
+    init_fleet(tmp_path / "f", ["r1", "r2"], FleetSpec(days=1), routers=["site1"])
+    assert resolve_member(tmp_path / "f", "site1", "router").id == "site1"
+    with pytest.raises(FleetError, match="not a router"):
+        resolve_member(tmp_path / "f", "r1", "router")
