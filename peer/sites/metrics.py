@@ -81,3 +81,14 @@ def cut_and_heal(decisions: list[dict[str, Any]], site_of: Callable[[str], int],
     cut_s = round(before[-1] - t_cut, 3) if before else 0.0
     heal_s = round(after[0] - t_heal, 3) if after else None
     return cut_s, heal_s
+
+
+def sim_behind(truth: list[dict[str, Any]], rate_hz: float) -> dict[str, float]:
+    """How far the sim's frames fell behind its own schedule (s): on an overloaded host it
+    publishes late, then catches up in a burst, and the robots drop the burst's old frames
+    (never stale output): what looks like a stall then is the sim's."""
+    if not truth:
+        return {"p50": 0.0, "max": 0.0}
+    t0 = truth[0]["ts"] - truth[0]["frame"] / rate_hz
+    lags = sorted(tr["ts"] - t0 - tr["frame"] / rate_hz for tr in truth)
+    return {"p50": round(lags[len(lags) // 2], 3), "max": round(lags[-1], 3)}

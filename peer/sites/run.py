@@ -290,4 +290,5 @@ def _phases(run: SitesRun, ph: Phases, run_dir: Path) -> dict[str, Any]:
             "multicast_isolated": isolated, "phases": phases, "cut_s": cut_s, "heal_s": heal_s,
             "settle_s": ph.settle_s, "t_cut": round(t_cut, 3), "t_heal": round(t_heal, 3),
             "frames": len(truth), "rate_hz": ph.rate_hz,
+            "sim_behind_s": metrics.sim_behind(truth, ph.rate_hz),
             "secure": run.secure_dir is not None, "cut": "backbone links down"}

@@ -121,3 +121,9 @@ def test_cross_site_count_can_start_after_the_cut_is_noticed():
         "cross_site_decisions"] == 1
     rep = metrics.phase_report(w, decs, [], t.site_of, t.robots, 10.0, cross_from=11.0)
     assert rep["cross_site_decisions"] == 0 and rep["decisions"] == 2
+
+
+def test_sim_behind_its_schedule():
+    truth = [{"frame": f, "ts": 50.0 + f / 10 + (0.5 if f >= 5 else 0.0)} for f in range(10)]
+    assert metrics.sim_behind(truth, 10.0) == {"p50": 0.5, "max": 0.5}
+    assert metrics.sim_behind([], 10.0) == {"p50": 0.0, "max": 0.0}
