@@ -92,3 +92,17 @@ def sim_behind(truth: list[dict[str, Any]], rate_hz: float) -> dict[str, float]:
     t0 = truth[0]["ts"] - truth[0]["frame"] / rate_hz
     lags = sorted(tr["ts"] - t0 - tr["frame"] / rate_hz for tr in truth)
     return {"p50": round(lags[len(lags) // 2], 3), "max": round(lags[-1], 3)}
+
+
+def membership_settled(peers_events: dict[str, list[dict[str, Any]]],
+                       want: dict[str, set[str]], since: float) -> float | None:
+    """Seconds from ``since`` until every robot's live set (its ``peers`` events) was
+    ``want[robot]``; None if some robot never got there."""
+    worst = 0.0
+    for robot, target in want.items():
+        hit = next((e["t"] for e in peers_events.get(robot, [])
+                    if e["t"] >= since and set(e["alive"]) == target), None)
+        if hit is None:
+            return None
+        worst = max(worst, hit - since)
+    return round(worst, 3)

@@ -173,6 +173,13 @@ class SitesRun:
                     for e in c.events:
                         out.write(json.dumps({"child": c.name, **e}) + "\n")
 
+    def peers_events(self) -> dict[str, list[dict[str, Any]]]:
+        out: dict[str, list[dict[str, Any]]] = {}
+        for r, c in self.robots.items():
+            with c.cv:
+                out[r] = [e for e in c.events if e.get("event") == "peers"]
+        return out
+
     def decisions(self) -> list[dict[str, Any]]:
         out: list[dict[str, Any]] = []
         for c in self.robots.values():
@@ -286,9 +293,12 @@ def _phases(run: SitesRun, ph: Phases, run_dir: Path) -> dict[str, Any]:
     phases = [metrics.phase_report(w, decisions, truth, t.site_of, t.robots, ph.rate_hz,
                                    cross_from=since) for w, since in windows]
     cut_s, heal_s = metrics.cut_and_heal(decisions, t.site_of, t_cut, t_heal)
+    peers = run.peers_events()
+    membership = {"cut_s": metrics.membership_settled(peers, mates, t_cut),
+                  "heal_s": metrics.membership_settled(peers, everyone, t_heal)}
     return {"sites": t.sites, "robots_per_site": t.robots_per_site,
             "multicast_isolated": isolated, "phases": phases, "cut_s": cut_s, "heal_s": heal_s,
             "settle_s": ph.settle_s, "t_cut": round(t_cut, 3), "t_heal": round(t_heal, 3),
             "frames": len(truth), "rate_hz": ph.rate_hz,
-            "sim_behind_s": metrics.sim_behind(truth, ph.rate_hz),
+            "sim_behind_s": metrics.sim_behind(truth, ph.rate_hz), "membership": membership,
             "secure": run.secure_dir is not None, "cut": "backbone links down"}

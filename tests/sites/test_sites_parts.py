@@ -127,3 +127,11 @@ def test_sim_behind_its_schedule():
     truth = [{"frame": f, "ts": 50.0 + f / 10 + (0.5 if f >= 5 else 0.0)} for f in range(10)]
     assert metrics.sim_behind(truth, 10.0) == {"p50": 0.5, "max": 0.5}
     assert metrics.sim_behind([], 10.0) == {"p50": 0.0, "max": 0.0}
+
+
+def test_membership_settles_when_every_robot_has_its_set():
+    ev = {"r1": [{"t": 10.4, "alive": ["r2"]}], "r2": [{"t": 10.2, "alive": ["r1", "r3"]},
+                                                       {"t": 10.9, "alive": ["r1"]}]}
+    want = {"r1": {"r2"}, "r2": {"r1"}}
+    assert metrics.membership_settled(ev, want, 10.0) == 0.9
+    assert metrics.membership_settled(ev, {"r1": {"r3"}}, 10.0) is None
