@@ -17,9 +17,12 @@ Processes are ``peer.launch.Child`` (stopped by pid: SIGINT, then SIGKILL), wrap
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
+import signal
+import subprocess
 import sys
 import threading
 import time
@@ -133,10 +136,17 @@ class SitesRun:
         return [*([self.sim] if self.sim else []), *self.robots.values(), *self.routers.values()]
 
     def stop(self) -> None:
-        for c in self.children():
-            c.interrupt()
-        for c in self.children():
-            c.stop()
+        """The sim and the robots first (they close their links to live routers), then the
+        routers. A child that outlives SIGINT and SIGKILL is logged, not raised: the
+        namespaces must be deleted whatever happens."""
+        first = [*([self.sim] if self.sim else []), *self.robots.values()]
+        for group in (first, list(self.routers.values())):
+            for c in group:
+                if c is not None:
+                    c.interrupt()
+            for c in group:
+                if c is not None:
+                    _stop(c)
 
     # -- waits (each bounded, on the children's events)
     def wait_started(self, children: dict[str, Child], kind: str, timeout_s: float) -> None:
@@ -188,6 +198,18 @@ class SitesRun:
         return out
 
 
+def _stop(c: Child, grace_s: float = 10.0) -> None:
+    try:
+        c.stop(grace_s)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(c.pid, signal.SIGKILL)
+        try:
+            c.p.wait(30)
+        except subprocess.TimeoutExpired:
+            log.error("%s (pid %d) did not exit after SIGKILL", c.name, c.pid)
+
+
 def _read_truth(path: Path) -> list[dict[str, Any]]:
     if not path.exists():
         return []
@@ -232,9 +254,11 @@ def site_test(t: Sites, run_dir: Path, ph: Phases, secure: bool = False,
             report["spoof"] = spoof_check(run, run_dir)
         return report
     finally:
-        if run is not None:
-            run.stop()
-        netns.down(t.prefix)
+        try:
+            if run is not None:
+                run.stop()
+        finally:
+            netns.down(t.prefix)
 
 
 def make_fleet(t: Sites, root: Path) -> Path:
