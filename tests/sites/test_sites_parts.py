@@ -135,3 +135,16 @@ def test_membership_settles_when_every_robot_has_its_set():
     want = {"r1": {"r2"}, "r2": {"r1"}}
     assert metrics.membership_settled(ev, want, 10.0) == 0.9
     assert metrics.membership_settled(ev, {"r1": {"r3"}}, 10.0) is None
+
+
+def test_scripts_parse_and_the_router_unit_runs_swarm_router():
+    import subprocess
+
+    for script in ("sites-netns.sh", "sites-test.sh"):
+        subprocess.run(["bash", "-n", str(ROOT / "deploy" / script)], check=True)
+    unit = (ROOT / "deploy/systemd/swarm-router.service").read_text()
+    assert "swarm router" in unit and "KillSignal=SIGINT" in unit
+    sysctl = (ROOT / "deploy/sysctl/90-swarm-router.conf").read_text()
+    from peer.sites.netns import ROUTER_TCP_RETRIES2
+
+    assert f"net.ipv4.tcp_retries2 = {ROUTER_TCP_RETRIES2}" in sysctl
