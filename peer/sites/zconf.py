@@ -4,8 +4,7 @@ Robots (mode peer): multicast scouting on their site LAN only (``lan0``), so tha
 of a site mesh directly, and an explicit link to their site router. Gossip is off: the
 robots of a site already hear each other's scouts, and a router's gossip would tell them of
 addresses in the other sites (the other routers' backbone addresses, the far robots) that
-they cannot reach: they would dial those for nothing, and with more than one path, data
-could arrive twice.
+they cannot reach from their LAN: they would keep dialling those for nothing.
 
 Site routers (mode router): no scouting at all; they listen on every interface of their
 namespace (site LAN, backbone, sim link) and dial the other routers' backbone addresses,
