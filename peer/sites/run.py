@@ -72,10 +72,13 @@ class SitesRun:
 
     def __init__(self, t: Sites, run_dir: Path, secure_dir: Path | None = None,
                  weights: str | None = None,
-                 spawn: Callable[[str, list[str]], Any] | None = None) -> None:
+                 spawn: Callable[[str, list[str]], Any] | None = None,
+                 layout: str | None = None) -> None:
         """``spawn(name, argv)`` starts a process (default: a :class:`Child` whose JSON
-        events this object reads); ``python -m peer.sites up`` starts them detached."""
+        events this object reads); ``python -m peer.sites up`` starts them detached.
+        ``layout``: the sim's (default: the shipped one, or the 12-robot one beyond 6)."""
         self.spawn = spawn
+        self.layout = layout
         self.t = t
         self.run_dir = run_dir
         self.run_dir.mkdir(parents=True, exist_ok=True)
@@ -119,7 +122,7 @@ class SitesRun:
         t = self.t
         scheme = "tls" if self.secure_dir is not None else "tcp"
         n = len(t.robots)
-        layout = "default" if n <= DEFAULT_LAYOUT_MAX else str(LAYOUT_12)
+        layout = self.layout or ("default" if n <= DEFAULT_LAYOUT_MAX else str(LAYOUT_12))
         argv = ["swarm_cli.main", "sim", "--robots", str(n), "--layout", layout, "--seconds",
                 str(seconds), "--rate", str(rate_hz), "--wait-robots", str(n), "--wait-s", "60",
                 "--truth-log", str(truth_log), "--mode", "client", "--no-multicast-scouting",
@@ -235,7 +238,7 @@ def _wait_first_frame(path: Path, sim: Child, timeout_s: float) -> float:
 
 
 def site_test(t: Sites, run_dir: Path, ph: Phases, secure: bool = False,
-              weights: str | None = None) -> dict[str, Any]:
+              weights: str | None = None, layout: str | None = None) -> dict[str, Any]:
     """Build the sites, run the phases, tear everything down; the report (issue #19)."""
     run_dir = run_dir.resolve()
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -246,7 +249,7 @@ def site_test(t: Sites, run_dir: Path, ph: Phases, secure: bool = False,
     netns.up(t)
     run = None
     try:
-        run = SitesRun(t, run_dir, fleet_dir, weights)
+        run = SitesRun(t, run_dir, fleet_dir, weights, layout=layout)
         report = _phases(run, ph, run_dir)
         if secure:
             from peer.sites.spoof import spoof_check

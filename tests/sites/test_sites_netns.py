@@ -3,7 +3,9 @@ healed (issue #19). Skipped where namespaces cannot be made (not root, no iprout
 
 from __future__ import annotations
 
+import json
 import os
+from pathlib import Path
 
 import pytest
 
@@ -11,6 +13,7 @@ from peer.sites import netns
 from peer.sites.run import Phases, site_test
 from peer.sites.topology import Sites
 
+ROOT = Path(__file__).resolve().parents[2]
 PREFIX = "swsitet"  # apart from a manual deploy/sites-netns.sh run (swsite-*)
 
 
@@ -33,10 +36,24 @@ def sites():
         assert netns.namespaces(PREFIX) == []
 
 
+def _layout(tmp_path) -> str:
+    """The shipped floor with the robots placed so that each site sees the worker most of the
+    time (in 28 of the first 40 frames both do, seed 0), so that 3 s phases have collectives
+    across the two sites to count: by default r3 and r4 see it a fifth of the time or less."""
+    raw = json.loads((ROOT / "sim_bridge/layouts/default.json").read_text())
+    by_id = {r["id"]: r for r in raw["robots"]}
+    raw["robots"] = [dict(by_id[old], id=new)
+                     for new, old in (("r1", "r2"), ("r2", "r5"), ("r3", "r1"), ("r4", "r6"))]
+    path = tmp_path / "layout.json"
+    path.write_text(json.dumps(raw))
+    return str(path)
+
+
 @pytest.mark.timeout(240)
 def test_secure_sites_join_partition_heal_and_routers_gate_their_robots(sites, tmp_path):
     report = site_test(sites, tmp_path / "run", Phases(joined_s=3.0, partitioned_s=3.0,
-                                                        healed_s=3.0), secure=True)
+                                                        healed_s=3.0), secure=True,
+                       layout=_layout(tmp_path))
     assert report["multicast_isolated"] is True  # no robot saw the other site's without routers
     phases = {p["name"]: p for p in report["phases"]}
     assert list(phases) == ["joined", "partitioned", "healed"]
