@@ -30,6 +30,7 @@ SUBCOMMANDS: dict[str, str] = {
     "fleet": "swarm_cli.cmd_fleet",
     "bank": "swarm_cli.cmd_bank",
     "soak": "swarm_cli.cmd_soak",
+    "router": "swarm_cli.cmd_router",
 }
 
 
