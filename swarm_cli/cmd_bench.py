@@ -170,6 +170,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"| {name} | {r['p50']:.0f} | {r['p99']:.0f} |")
         for stage, s in (r.get("stages", {}) if isinstance(r, dict) else {}).items():
             print(f"| {name}.{stage} | {s['p50']:.0f} | {s['p99']:.0f} |")
+        # codec_us: encode and decode of the hot kinds, then each kind's.
+        for part in ("encode", "decode"):
+            s = r.get(part) if isinstance(r, dict) else None
+            if isinstance(s, dict) and "p50" in s:
+                print(f"| {name}.{part} | {s['p50']:.0f} | {s['p99']:.0f} |")
     tls = results.get("tls_overhead")
     if isinstance(tls, dict):
         print(f"\nframe to decision, plain tcp p50 {tls['tcp_ms']['p50']} ms / p99 "
