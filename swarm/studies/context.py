@@ -10,6 +10,8 @@ source derives disjoint simulator seeds from (seed, scenario, purpose).
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
@@ -134,3 +136,17 @@ class StudyResult:
     markdown: str
     figures: list[Path] = field(default_factory=list)
     command: str = ""
+
+
+@contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """Run a study's per-frame work of single robots on one torch thread (faster than two
+    fighting for it), then restore the caller's setting."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)

@@ -13,11 +13,10 @@ from __future__ import annotations
 
 from typing import Any
 
-import torch
 from tqdm import tqdm
 
 from swarm.runtime import PEER_RULES
-from swarm.studies.context import StudyContext, StudyResult
+from swarm.studies.context import StudyContext, StudyResult, one_torch_thread
 from swarm.studies.loss import Tally, loss_rng, run_episode
 from swarm.studies.tables import clean, markdown_table
 
@@ -28,12 +27,8 @@ EPISODES = 6
 
 
 def run(ctx: StudyContext) -> StudyResult:
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with one_torch_thread():
         return _run(ctx)
-    finally:
-        torch.set_num_threads(threads)
 
 
 def _run(ctx: StudyContext) -> StudyResult:

@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from tqdm import tqdm
 
 from swarm import paper
@@ -34,7 +33,7 @@ from swarm.bundle import ModelBank
 from swarm.consensus import SimpleVote, consensus
 from swarm.data.episode import Episode
 from swarm.runtime import RobotPerception, Vote
-from swarm.studies.context import StudyContext, StudyResult
+from swarm.studies.context import StudyContext, StudyResult, one_torch_thread
 from swarm.studies.tables import beside, clean, markdown_table
 
 DEFAULT_DROPS = (0.0, 0.3)
@@ -130,13 +129,8 @@ def write_logs(logs: dict[str, list[dict[str, Any]]], root: Path) -> list[Path]:
 
 
 def run(ctx: StudyContext) -> StudyResult:
-    # Per-frame work of single robots: one torch thread is faster than two fighting for it.
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with one_torch_thread():
         return _run(ctx)
-    finally:
-        torch.set_num_threads(threads)
 
 
 def _run(ctx: StudyContext) -> StudyResult:

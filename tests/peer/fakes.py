@@ -1,4 +1,5 @@
-"""Small test doubles for the peer: a fake perception and frame builders (tests only)."""
+"""Small test doubles for the peer: a fake perception, frame builders and a session that
+records what is published (tests only)."""
 
 from __future__ import annotations
 
@@ -101,3 +102,26 @@ def delivered_round(gather, frame: int = 0, peers: tuple[str, ...] = ("r2", "r3"
         gather.add(EMB, p, frame, human, "e", t0 + 0.001)
     rnd.start_votes(t0 + 0.002)
     gather.finish(rnd)
+
+
+class RecordingPublisher:
+    """A Zenoh publisher that appends (key, payload) to its session's ``sent``."""
+
+    def __init__(self, key: str, sent: list) -> None:
+        self.key, self.sent = key, sent
+
+    def put(self, payload: bytes) -> None:
+        self.sent.append((self.key, payload))
+
+    def undeclare(self) -> None:
+        pass
+
+
+class RecordingSession:
+    """Enough of a Zenoh session for the sim's bridge: every put lands in ``sent``."""
+
+    def __init__(self) -> None:
+        self.sent: list[tuple[str, bytes]] = []
+
+    def declare_publisher(self, key: str, express: bool = False) -> RecordingPublisher:
+        return RecordingPublisher(key, self.sent)

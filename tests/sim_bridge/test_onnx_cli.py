@@ -18,6 +18,7 @@ from swarm.classes import ObjectClass
 from swarm.observation import CameraModel, FrameObservation
 from swarm_cli.camera_args import CameraOptions, camera_options
 from swarm_cli.main import build_parser, main
+from tests.peer.fakes import RecordingSession
 from tests.sim_bridge.yolo_graphs import CHAIR, PERSON, detect_output, write
 
 
@@ -76,29 +77,10 @@ def test_the_peer_picks_the_onnx_bank_by_kind(model, caplog):
     assert v["detector"] == flag and v["detector_bank"] is False
 
 
-class _Pub:
-    def __init__(self, key: str, sent: list) -> None:
-        self.key, self.sent = key, sent
-
-    def put(self, payload: bytes) -> None:
-        self.sent.append((self.key, payload))
-
-    def undeclare(self) -> None:
-        pass
-
-
-class _Session:
-    def __init__(self) -> None:
-        self.sent: list[tuple[str, bytes]] = []
-
-    def declare_publisher(self, key: str, express: bool = False) -> _Pub:
-        return _Pub(key, self.sent)
-
-
 def test_the_sim_publishes_the_models_detections(model):
     cfg = BridgeConfig(scenario=1, robots=2, seconds=0.03, rate_hz=100.0, lookahead=0,
                        detector=f"onnx:{model}")
-    session = _Session()
+    session = RecordingSession()
     assert run_bridge(session, cfg, threading.Event()) == 3
     frames = [decode_frame(p) for k, p in session.sent if k.endswith("/frame")]
     assert len(frames) == 6

@@ -12,29 +12,11 @@ import pytest
 from codec import decode
 from sim_bridge.bridge import BridgeConfig, run_bridge
 from swarm_cli.cmd_sim import site_connect, truth_writer
-
-
-class _Pub:
-    def __init__(self, key: str, sent: list) -> None:
-        self.key, self.sent = key, sent
-
-    def put(self, payload: bytes) -> None:
-        self.sent.append((self.key, payload))
-
-    def undeclare(self) -> None:
-        pass
-
-
-class _Session:
-    def __init__(self) -> None:
-        self.sent: list[tuple[str, bytes]] = []
-
-    def declare_publisher(self, key: str, express: bool = False) -> _Pub:
-        return _Pub(key, self.sent)
+from tests.peer.fakes import RecordingSession
 
 
 def test_frames_go_on_their_sites_session_and_truth_is_logged():
-    main, site2 = _Session(), _Session()
+    main, site2 = RecordingSession(), RecordingSession()
     out = io.StringIO()
     cfg = BridgeConfig(scenario=1, robots=4, seconds=0.1, rate_hz=100.0, lookahead=0)
     n = run_bridge(main, cfg, threading.Event(), robot_sessions={"r3": site2, "r4": site2},
