@@ -140,17 +140,13 @@ def measure_network(args: argparse.Namespace, secure: str | None = None) -> dict
     """One loopback run: 4 peers + sim (+ echo when plain); returns e2e_ms and zenoh_rtt_ms.
     ``secure``: a fleet folder; every process joins as its member over TLS (no echo: the
     fleet's access control has no bench keys)."""
-    from peer.launch import Child, LocalSwarm, SwarmSpec, loop_endpoint, port_free
+    from peer.launch import Child, LocalSwarm, SwarmSpec, free_port, loop_endpoint, port_free
 
     robots = int(getattr(args, "robots", 4) or 4)
     seconds = float(getattr(args, "net_seconds", 15.0) or 15.0)
     port = int(getattr(args, "net_port", 0) or 0)
     if not port:
-        import socket
-
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            port = s.getsockname()[1]
+        port = free_port()
     if not port_free(port):
         raise RuntimeError(f"port {port} in use")
     humans = int(getattr(args, "humans", 1) or 1)

@@ -10,7 +10,6 @@ robot in. The peer is then stopped (SIGINT) before the next start.
 from __future__ import annotations
 
 import argparse
-import os
 import queue
 import sys
 import tempfile
@@ -20,26 +19,21 @@ from typing import Any
 
 from codec.keys import alive_key
 from peer.bench_net import _open, _stats
-from peer.launch import Child, loop_endpoint
+from peer.launch import Child, child_env, free_port, loop_endpoint
 
 STARTS = 5
 
 
 def measure_peer_start(args: argparse.Namespace) -> dict[str, Any]:
-    import socket
-
     import zenoh
 
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    hub = loop_endpoint(port)
+    hub = loop_endpoint(free_port())
     session = _open(loop_endpoint(0), hub)
     puts: queue.SimpleQueue = queue.SimpleQueue()
     sub = session.liveliness().declare_subscriber(
         alive_key("default", "r1"),
         lambda smp: puts.put(time.perf_counter()) if smp.kind == zenoh.SampleKind.PUT else None)
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    env = child_env()
     log_dir = Path(tempfile.mkdtemp(prefix="swarm-bench-start-"))
     times: list[float] = []
     failed = 0

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import os
 import signal
 import subprocess
@@ -25,6 +26,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+log = logging.getLogger(__name__)
 
 LOOP = "127.0.0.1"
 
@@ -212,7 +215,10 @@ class Child:
         with contextlib.suppress(ProcessLookupError):
             os.kill(self.pid, signal.SIGCONT)
 
-    def stop(self, grace_s: float = 5.0) -> int | None:
+    def stop(self, grace_s: float = 5.0, kill_wait_s: float = 30.0) -> int | None:
+        """SIGINT, then SIGKILL after ``grace_s``; returns the exit code. A child that is not
+        gone ``kill_wait_s`` after SIGKILL (a saturated or swapping host) is logged and its
+        code is None: stopping never raises, so a caller's clean-up goes on."""
         if self.p.poll() is None:
             self.interrupt()
             try:
@@ -220,7 +226,11 @@ class Child:
             except subprocess.TimeoutExpired:
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(self.pid, signal.SIGKILL)
-                self.p.wait(5)
+                try:
+                    self.p.wait(kill_wait_s)
+                except subprocess.TimeoutExpired:
+                    log.error("%s (pid %d) did not exit %g s after SIGKILL", self.name,
+                              self.pid, kill_wait_s)
         self.reader.join(2)
         with contextlib.suppress(Exception):
             self._err.close()

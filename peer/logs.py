@@ -24,6 +24,8 @@ import json
 import sys
 import threading
 import time
+from collections.abc import Iterable
+from pathlib import Path
 from typing import Any, TextIO
 
 
@@ -154,6 +156,12 @@ def silence_stdout(stream: Any = None) -> None:
             os.close(fd)
         except OSError:
             pass
+
+
+def write_event_log(path: Path, events: Iterable[dict[str, Any]]) -> None:
+    """``events`` as JSON lines (what ``--log-json`` prints, one compact object a line): the
+    files ``swarm plot timeline`` and the scorers read back."""
+    path.write_text("".join(_dumps(e) + "\n" for e in events))
 
 
 def _dumps(obj: dict[str, Any]) -> str:

@@ -22,7 +22,6 @@ draws come from ``seed``. Every ``sample_every_s`` the RSS of every process
 
 from __future__ import annotations
 
-import json
 import logging
 import re
 import threading
@@ -34,6 +33,8 @@ from typing import Any
 import numpy as np
 
 from peer.launch import Child, LocalSwarm, SwarmSpec, proc_memory_mib
+from peer.logs import write_event_log
+from sim_bridge.placement import MAX_ROBOTS
 
 log = logging.getLogger(__name__)
 
@@ -59,8 +60,8 @@ class SoakConfig:
     def __post_init__(self) -> None:
         if not self.minutes > 0:
             raise ValueError(f"--minutes must be > 0, got {self.minutes}")
-        if not 2 <= self.robots <= 32:
-            raise ValueError(f"--robots must be within 2..32 for a soak (a fault needs "
+        if not 2 <= self.robots <= MAX_ROBOTS:
+            raise ValueError(f"--robots must be within 2..{MAX_ROBOTS} for a soak (a fault needs "
                              f"survivors), got {self.robots}")
         if not 0.0 <= self.drop <= 1.0:
             raise ValueError(f"--drop must be within [0, 1], got {self.drop}")
@@ -117,7 +118,6 @@ class Soak:
             t0 = self.t0 = time.time()
             self._sample()
             next_sample = t0 + cfg.sample_every_s
-            period = 1
             next_kill = t0 + cfg.fault_every_s
             next_freeze = t0 + cfg.fault_every_s / 2
             end = t0 + cfg.seconds
@@ -132,7 +132,6 @@ class Soak:
                     next_freeze += cfg.fault_every_s
                 if now >= next_kill and next_kill + 3.0 < end:
                     self._kill()
-                    period += 1
                     next_kill += cfg.fault_every_s
                 self.stop.wait(max(0.0, min(next_sample, next_freeze, next_kill,
                                             end) - time.time()))
@@ -142,8 +141,7 @@ class Soak:
         finally:
             sw.stop()
             for c in sw.children():  # beside each stderr: its JSON events, for later reading
-                (sw.log_dir / f"{c.name}.jsonl").write_text(
-                    "".join(json.dumps(e, separators=(",", ":")) + "\n" for e in c.events))
+                write_event_log(sw.log_dir / f"{c.name}.jsonl", list(c.events))
         return self.report(t0)
 
     def _alive_robots(self) -> list[str]:

@@ -24,9 +24,6 @@ from swarm_cli.world_args import WorldOptions, add_world_args, world_options
 
 log = logging.getLogger("swarm.demo")
 
-# sim_bridge/placement.py: the layout's six robots and the coverage search's.
-MAX_ROBOTS = 32
-
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -78,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"swarm demo: {exc}", file=sys.stderr)
         return 2
+    from sim_bridge.placement import MAX_ROBOTS  # the layout's six and the coverage search's
+
     if not 1 <= args.robots <= MAX_ROBOTS:
         print(f"swarm demo: --robots must be within 1..{MAX_ROBOTS} (the layout places six, "
               "the coverage search the rest)", file=sys.stderr)
@@ -241,10 +240,11 @@ def decode_truths(raw: list[bytes]) -> tuple[dict[int, dict[int, int]],
 
 def write_peer_logs(log_dir: Path, events: dict[str, list[dict]]) -> None:
     """One JSON-lines file of events per robot."""
+    from peer.logs import write_event_log
+
     log_dir.mkdir(parents=True, exist_ok=True)
     for r, evs in events.items():
-        (log_dir / f"{r}.jsonl").write_text(
-            "".join(json.dumps(e, separators=(",", ":")) + "\n" for e in evs))
+        write_event_log(log_dir / f"{r}.jsonl", evs)
     print(f"peer logs in {log_dir}")
 
 

@@ -17,12 +17,8 @@ Processes are ``peer.launch.Child`` (stopped by pid: SIGINT, then SIGKILL), wrap
 
 from __future__ import annotations
 
-import contextlib
 import json
 import logging
-import os
-import signal
-import subprocess
 import sys
 import threading
 import time
@@ -31,7 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from peer.launch import Child
+from peer.launch import Child, child_env
+from peer.logs import write_event_log
 from peer.sites import metrics, netns, zconf
 from peer.sites.topology import Sites
 
@@ -87,9 +84,8 @@ class SitesRun:
         self.robots: dict[str, Child] = {}
         self.routers: dict[str, Child] = {}
         self.sim: Child | None = None
-        self.env = dict(os.environ)
-        self.env["PYTHONPATH"] = str(ROOT) + os.pathsep + self.env.get("PYTHONPATH", "")
-        self.env.update(PYTHONUNBUFFERED="1", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+        self.env = child_env(ROOT)
+        self.env.update(OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
         if secure_dir is not None:
             self.members = zconf.secure_configs(t, secure_dir, run_dir / "members")
         else:
@@ -99,7 +95,8 @@ class SitesRun:
         flag = "--secure" if self.secure_dir is not None else "--config"
         return [flag, str(self.members[member])]
 
-    def _child(self, name: str, ns: str, argv: list[str]) -> Any:
+    def child(self, name: str, ns: str, argv: list[str]) -> Any:
+        """``python -m ARGV...`` in namespace ``ns`` of the topology, started by ``spawn``."""
         full = ["ip", "netns", "exec", self.t.ns(ns), sys.executable, "-m", *argv]
         if self.spawn is not None:
             return self.spawn(name, full)
@@ -111,11 +108,11 @@ class SitesRun:
                     "--summary-every", "0", *self._zargs(r)]
             if self.weights:
                 argv += ["--weights", self.weights]
-            self.robots[r] = self._child(r, r, argv)
+            self.robots[r] = self.child(r, r, argv)
 
     def start_routers(self) -> None:
         for name in self.t.routers:
-            self.routers[name] = self._child(name, name, [
+            self.routers[name] = self.child(name, name, [
                 "swarm_cli.main", "router", "--name", name, "--log-json", *self._zargs(name)])
 
     def start_sim(self, seconds: float, rate_hz: float, truth_log: Path) -> None:
@@ -133,7 +130,7 @@ class SitesRun:
                      ",".join(t.robots_of(k)) + "=" + t.endpoint(t.router_sim_ip(k), scheme)]
         if self.secure_dir is not None:
             argv += ["--secure", str(self.members["sim"])]
-        self.sim = self._child("sim", "sim", argv)
+        self.sim = self.child("sim", "sim", argv)
 
     def children(self) -> list[Child]:
         return [*([self.sim] if self.sim else []), *self.robots.values(), *self.routers.values()]
@@ -141,7 +138,7 @@ class SitesRun:
     def stop(self) -> None:
         """The sim and the robots first (they close their links to live routers), then the
         routers. A child that outlives SIGINT and SIGKILL is logged, not raised: the
-        namespaces must be deleted whatever happens."""
+        namespaces must be deleted whatever happens (Child.stop never raises)."""
         first = [*([self.sim] if self.sim else []), *self.robots.values()]
         for group in (first, list(self.routers.values())):
             for c in group:
@@ -149,7 +146,7 @@ class SitesRun:
                     c.interrupt()
             for c in group:
                 if c is not None:
-                    _stop(c)
+                    c.stop(10.0)
 
     # -- waits (each bounded, on the children's events)
     def wait_started(self, children: dict[str, Child], kind: str, timeout_s: float) -> None:
@@ -168,49 +165,25 @@ class SitesRun:
             time.sleep(0.2)
 
     def view(self, robot: str) -> set[str]:
-        c = self.robots[robot]
-        with c.cv:
-            peers = [e for e in c.events if e.get("event") == "peers"]
+        peers = self.robots[robot].kind("peers")
         return set(peers[-1]["alive"]) if peers else set()
 
     def ever_seen(self, robot: str) -> set[str]:
-        c = self.robots[robot]
-        with c.cv:
-            return {p for e in c.events if e.get("event") == "peers" for p in e["alive"]}
+        return {p for e in self.robots[robot].kind("peers") for p in e["alive"]}
 
     def dump_events(self, path: Path) -> None:
         """Every child's JSON events, one per line, for a look after the run."""
-        with open(path, "w") as out:
-            for c in self.children():
-                with c.cv:
-                    for e in c.events:
-                        out.write(json.dumps({"child": c.name, **e}) + "\n")
+        rows = []
+        for c in self.children():
+            with c.cv:
+                rows += [{"child": c.name, **e} for e in c.events]
+        write_event_log(path, rows)
 
     def peers_events(self) -> dict[str, list[dict[str, Any]]]:
-        out: dict[str, list[dict[str, Any]]] = {}
-        for r, c in self.robots.items():
-            with c.cv:
-                out[r] = [e for e in c.events if e.get("event") == "peers"]
-        return out
+        return {r: c.kind("peers") for r, c in self.robots.items()}
 
     def decisions(self) -> list[dict[str, Any]]:
-        out: list[dict[str, Any]] = []
-        for c in self.robots.values():
-            with c.cv:
-                out += [e for e in c.events if e.get("event") == "decision"]
-        return out
-
-
-def _stop(c: Child, grace_s: float = 10.0) -> None:
-    try:
-        c.stop(grace_s)
-    except subprocess.TimeoutExpired:
-        with contextlib.suppress(ProcessLookupError):
-            os.kill(c.pid, signal.SIGKILL)
-        try:
-            c.p.wait(30)
-        except subprocess.TimeoutExpired:
-            log.error("%s (pid %d) did not exit after SIGKILL", c.name, c.pid)
+        return [e for c in self.robots.values() for e in c.kind("decision")]
 
 
 def _read_truth(path: Path) -> list[dict[str, Any]]:
@@ -254,7 +227,7 @@ def site_test(t: Sites, run_dir: Path, ph: Phases, secure: bool = False,
         if secure:
             from peer.sites.spoof import spoof_check
 
-            report["spoof"] = spoof_check(run, run_dir)
+            report["spoof"] = spoof_check(run)
         return report
     finally:
         try:

@@ -70,19 +70,16 @@ def send(member: Path, endpoint: str, fleet: str, own: str, victim: str, n: int)
     _emit("result", sent={own: n, victim: n})
 
 
-def spoof_check(run: Any, run_dir: Path, n: int = 20) -> dict[str, Any]:
+def spoof_check(run: Any, n: int = 20) -> dict[str, Any]:
     """Run watcher (site 2) and intruder (site 1, as its first robot) in the namespaces."""
-    from peer.launch import Child
-
     t = run.t
     if t.sites < 2:
         raise ValueError("the spoof check needs two sites")
     own, victim = t.robots_of(1)[0], t.robots_of(2)[0]
     fleet = "default"
 
-    def child(name: str, ns: str, argv: list[str]) -> Child:
-        return Child(name, ["ip", "netns", "exec", t.ns(ns), sys.executable, "-m",
-                            "peer.sites.spoof", *argv], None, run_dir, run.env)
+    def child(name: str, ns: str, argv: list[str]) -> Any:
+        return run.child(name, ns, ["peer.sites.spoof", *argv])
 
     w = child("spoof-watch", victim, ["watch", "--member", str(run.members["watch"]),
                                       "--connect", t.endpoint(t.router_lan_ip(2), "tls"),

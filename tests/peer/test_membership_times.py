@@ -5,12 +5,11 @@ it waits on the survivors' ``peers`` events, never on a sleep."""
 
 from __future__ import annotations
 
-import socket
 import time
 
 import pytest
 
-from peer.launch import Child, LocalSwarm, SwarmSpec
+from peer.launch import Child, LocalSwarm, SwarmSpec, free_port
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -51,9 +50,7 @@ def test_frozen_and_killed_peers_leave_the_live_sets_in_time(tmp_path, bank_path
 
     weights = tmp_path / "bank.npz"
     ModelBank.load(bank_path).to_arrays().save(weights)
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port()
     swarm = LocalSwarm(SwarmSpec(robots=3, port=port, weights=str(weights), drop=0.0),
                        log_dir=tmp_path)
     try:

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
 import pytest
 
-from peer.launch import Child, loop_endpoint
+from peer.launch import Child, child_env, loop_endpoint
 
 pytestmark = pytest.mark.timeout(120)
 ROOT = Path(__file__).resolve().parents[2]
@@ -18,7 +17,7 @@ def test_swarm_peer_never_imports_torch(tmp_path):
     """The real ``swarm peer`` process, up to its liveliness token and the start event
     (bank loaded, perception built), imports no torch module (``-X importtime`` lists every
     module a process imports, on stderr)."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONUNBUFFERED": "1"}
+    env = child_env(ROOT)
     argv = [sys.executable, "-X", "importtime", "-m", "swarm_cli.main", "peer", "--robot", "r1",
             "--log-json", "--no-multicast-scouting", "--listen", loop_endpoint(0)]
     child = Child("r1", argv, None, tmp_path, env)

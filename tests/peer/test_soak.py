@@ -3,21 +3,18 @@
 from __future__ import annotations
 
 import json
-import socket
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from peer.launch import free_port
+
 pytestmark = pytest.mark.timeout(150)
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_soak_kills_freezes_and_reports_each_fault(tmp_path, bank_path):
@@ -30,7 +27,7 @@ def test_soak_kills_freezes_and_reports_each_fault(tmp_path, bank_path):
     res = subprocess.run(
         [sys.executable, "-m", "swarm_cli.main", "soak", "--minutes", "0.4", "--robots", "3",
          "--fault-every-s", "12", "--freeze-s", "2", "--sample-every-s", "2",
-         "--baseline-s", "4", "--weights", str(weights), "--port", str(_port()),
+         "--baseline-s", "4", "--weights", str(weights), "--port", str(free_port()),
          "--log-dir", str(tmp_path / "logs"), "--json", str(out)],
         capture_output=True, text=True, timeout=140, cwd=str(ROOT))
     assert res.returncode == 0, res.stderr[-3000:]
