@@ -33,6 +33,7 @@ from swarm.baselines.cnn1d import CNN1DGRU
 from swarm.baselines.cvm import CVMConfig
 from swarm.config import BankConfig
 from swarm.nn.gcn import GCN, GNNHead
+from swarm.nn.numpy_forward import module_arrays
 from swarm.nn.temporal import CollectiveGRU, EgoGRU
 
 log = logging.getLogger(__name__)
@@ -70,8 +71,7 @@ class ModelBank(nn.Module):
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The weights as float32 NumPy arrays, keyed as ``state_dict`` (what the runtime reads)."""
-        return {k: np.ascontiguousarray(v.detach().cpu().numpy(), dtype=np.float32)
-                for k, v in self.state_dict().items()}
+        return module_arrays(self)
 
     def to_arrays(self) -> ArrayBank:
         """The torch-free form a robot peer loads (:mod:`swarm.bank_arrays`)."""

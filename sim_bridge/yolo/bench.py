@@ -25,13 +25,13 @@ from sim_bridge.world import World
 from sim_bridge.yolo.decode import decode, letterbox
 from sim_bridge.yolo.detector import OnnxDetector, OnnxDetectorConfig
 from sim_bridge.yolo.model import open_model
+from swarm.bench import percentiles_us
 from swarm.observation import CameraModel
 
 
-def _stats_us(ns: list[int]) -> dict[str, float]:
-    a = np.asarray(ns, dtype=np.float64) / 1e3
-    return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)),
-            "mean": float(a.mean()), "n": len(a)}
+def _percentiles_ns(ns: list[int]) -> dict[str, float]:
+    """swarm.bench's p50 / p99 / mean in microseconds, of perf_counter_ns durations."""
+    return percentiles_us([n * 1e-9 for n in ns])
 
 
 def _images(frames: int, robots: int, seed: int) -> tuple[list[np.ndarray], CameraModel]:
@@ -95,9 +95,9 @@ def bench_onnx(model: str | Path | None = None, classes: str | Path | None = Non
         post.append(t4 - t3)
         found.append(len(obs.classes))
         kept.append(len(d.scores))
-    res: dict[str, Any] = _stats_us(total)
-    res["stages"] = {"letterbox": _stats_us(pre), "model": _stats_us(run),
-                     "decode_nms": _stats_us(post)}
+    res: dict[str, Any] = _percentiles_ns(total)
+    res["stages"] = {"letterbox": _percentiles_ns(pre), "model": _percentiles_ns(run),
+                     "decode_nms": _percentiles_ns(post)}
     res.update(model=source, task=m.task, input_px=list(m.input_hw), classes=m.num_classes,
                image_px=[w, h], images=len(images), threads=threads,
                # After NMS, before and after the class map.

@@ -251,8 +251,11 @@ class FleetIds:
         self.held = {k: v for k, v in self.held.items() if k in alive_ids}
         self.since = {k: v for k, v in self.since.items() if k in self.held}
         self._cooldown = {k: f for k, f in self._cooldown.items() if f > frame}
-        released = self._release_conflicts(frame, matched, self._pairings(frame, matched))
-        renames = self._merge(frame, matched, self._pairings(frame, matched))
+        pairings = self._pairings(frame, matched)
+        released = self._release_conflicts(frame, matched, pairings)
+        if released:  # the tracks that let go are no longer named: pair the others anew
+            pairings = self._pairings(frame, matched)
+        renames = self._merge(frame, matched, pairings)
         new = [t for t in matched if t.id not in self.held]
         if new:
             self._adopt_or_mint(frame, new)
