@@ -8,6 +8,7 @@ messages.
 
 from __future__ import annotations
 
+import threading
 import zlib
 from collections import Counter
 
@@ -27,16 +28,19 @@ class DropInjector:
         self.rng = np.random.default_rng(robot_seed(seed, robot))
         self.by_kind: Counter[str] = Counter()
         self.seen = 0
+        # The node draws in Zenoh's callback threads, several of which may deliver at once.
+        self._lock = threading.Lock()
 
     def drop(self, kind: str) -> bool:
         """One draw for one incoming message of ``kind``; True means: discard it."""
-        self.seen += 1
-        if self.p <= 0.0:
+        with self._lock:
+            self.seen += 1
+            if self.p <= 0.0:
+                return False
+            if self.rng.random() < self.p:
+                self.by_kind[kind] += 1
+                return True
             return False
-        if self.rng.random() < self.p:
-            self.by_kind[kind] += 1
-            return True
-        return False
 
     @property
     def total(self) -> int:

@@ -297,10 +297,10 @@ class Engine:
     # -- other robots' messages --------------------------------------------------------------
     def _other(self, kind: str, robot: str, key_human: int | None, key: str, payload: bytes,
                now: float, checked: bool = False) -> None:
-        # The cheap checks first, from the key alone: a flood must not cost decoding.
-        if not checked and self.keyfilter.check(kind, robot, key_human, key) is not None:
-            return
-        if self.drops.drop(kind):
+        # The injected loss first (where the link would lose it), then the cheap checks from
+        # the key alone: a flood must not cost decoding. The node ran both in its callback.
+        if not checked and (self.drops.drop(kind) or
+                            self.keyfilter.check(kind, robot, key_human, key) is not None):
             return
         try:
             msg = decode_sample(key, payload)

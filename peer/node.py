@@ -1,12 +1,13 @@
 """The robot peer process: one Zenoh session, one loop thread, the engine in between.
 
 Zenoh delivers samples, liveliness changes and queries on its own threads. Our callbacks put
-samples on one of two queues and never block: the *control* queue (own frames, liveliness
-changes, clash replies) and the bounded *data* queue (the other robots' seen, embeddings,
-votes). The loop thread takes control items first, so a flood on the data keys cannot delay
-a frame or a membership change; when the data queue is full a sample is shed in the callback
-and counted (``overload``). Own frames that waited together are handed over as one batch, so
-that after a stall the robot resumes at the newest (peer/freshness.py).
+samples in one queue and never block (peer/inbox.py); the loop takes what waits in one batch,
+*control* items (own frames, liveliness changes, clash replies) before *data* (the other
+robots' seen, embeddings, votes), so a flood on the data keys cannot delay a frame or a
+membership change. A sample of another robot meets the injected loss and the key-only checks
+in the callback (peer/prefilter.py), and beyond MAX_DATA_QUEUE waiting it is shed there and
+counted (``overload``). Own frames that waited together are handed over as one batch, so that
+after a stall the robot resumes at the newest (peer/freshness.py).
 
 ``info`` queries are answered right in Zenoh's callback thread from a JSON snapshot that the
 loop refreshes (at most SNAPSHOT_MAX_AGE_S old): an answer costs the loop nothing and does
@@ -24,7 +25,6 @@ import contextlib
 import gc
 import json
 import logging
-import queue
 import threading
 import time
 from typing import Any
@@ -44,6 +44,7 @@ from codec import (
 from peer import guard as G
 from peer.engine import Engine
 from peer.identity import ClashWatch, ask_info, parse_info_reply
+from peer.inbox import DATA, Inbox
 from peer.info import build_info
 from peer.linkwatch import LinkWatch
 
@@ -68,9 +69,7 @@ class PeerNode:
         self.zconf = zconf
         self.session = session  # already open (swarm peer opens it to probe its id), or None
         self.cfg = engine.cfg
-        self.control: queue.SimpleQueue = queue.SimpleQueue()
-        self.data: queue.SimpleQueue = queue.SimpleQueue()
-        self._items = threading.Semaphore(0)  # one permit per queued item, both queues
+        self.inbox = Inbox(MAX_DATA_QUEUE)
         self.zid: str | None = None
         self._pubs: dict[str, Any] = {}
         self.queries = 0
@@ -85,15 +84,10 @@ class PeerNode:
         self.ros2: Any = None
 
     # -- Zenoh callbacks: enqueue (or answer from the snapshot), never block -----------------
-    def _put(self, q: queue.SimpleQueue, item: tuple[Any, ...]) -> None:
-        q.put(item)
-        self._items.release()
-
     def _on_live(self, sample: Any) -> None:
         import zenoh
 
-        self._put(self.control, ("live", str(sample.key_expr),
-                                 sample.kind == zenoh.SampleKind.PUT))
+        self.inbox.put(("live", str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT))
 
     def _on_frame(self, sample: Any) -> None:
         source = None
@@ -101,16 +95,14 @@ class PeerNode:
         if info is not None:
             with contextlib.suppress(Exception):
                 source = str(info.source_id.zid)
-        self._put(self.control, ("frame", sample.payload.to_bytes(), source))
+        self.inbox.put(("frame", sample.payload.to_bytes(), source))
 
     def _on_data(self, sample: Any) -> None:
         key = str(sample.key_expr)
-        if not self.engine.keyfilter.admit(key):
-            return  # shed and counted before it is even copied
-        if self.data.qsize() >= MAX_DATA_QUEUE:
+        if not self.engine.keyfilter.admit(key, self.engine.drops):
+            return  # lost or shed, and counted, before it is even copied
+        if not self.inbox.put_data((DATA, key, sample.payload.to_bytes())):
             self.overload += 1  # only Zenoh's threads write it; the loop reads it
-            return
-        self._put(self.data, ("data", key, sample.payload.to_bytes()))
 
     def _on_query(self, query: Any) -> None:
         self.queries += 1
@@ -125,7 +117,7 @@ class PeerNode:
     def _on_clash_reply(self, reply: Any) -> None:
         data = parse_info_reply(reply)
         if data is not None:
-            self._put(self.control, ("clash", data, None))
+            self.inbox.put(("clash", data, None))
 
     # -- the loop ----------------------------------------------------------------------------
     def run(self, stop: threading.Event, ready: threading.Event | None = None) -> int:
@@ -158,8 +150,7 @@ class PeerNode:
             else:
                 from peer.ros2_link import Ros2Link
 
-                self.ros2 = Ros2Link(session, eng, cfg.ros2,
-                                     lambda item: self._put(self.control, item))
+                self.ros2 = Ros2Link(session, eng, cfg.ros2, self.inbox.put)
             for sub_key in (seen_sub(cfg.fleet), embedding_sub(cfg.fleet), vote_sub(cfg.fleet)):
                 entities.append(session.declare_subscriber(sub_key, self._on_data,
                                                            allowed_origin=remote))
@@ -210,9 +201,9 @@ class PeerNode:
             dl = eng.next_deadline()
             now = time.monotonic()
             timeout = WAIT_SLICE_S if dl is None else min(WAIT_SLICE_S, max(0.0, dl - now))
-            ev = self._next(timeout)
-            if ev is not None:
-                self._handle(session, ev)  # advances whatever that message completes
+            control, data = self.inbox.take(timeout)
+            if control or data:
+                self._handle(control, data)  # advances whatever those messages complete
             if dl is not None and time.monotonic() >= dl:
                 eng.poll()  # a deadline passed: advance the rounds waiting on it
             self._publish(session)
@@ -220,7 +211,7 @@ class PeerNode:
             # gathering), or after LOG_DELAY_MAX_S at the latest: writing, and the demo
             # reading and parsing the lines, would otherwise take the CPU from the robots
             # still working on the frame.
-            idle = ev is None and (dl is None or eng.next_deadline() is None)
+            idle = not (control or data) and (dl is None or eng.next_deadline() is None)
             if idle or eng.events.pending_s() > LOG_DELAY_MAX_S:
                 eng.events.flush()
             age = time.monotonic() - self._snapshot_t
@@ -237,52 +228,30 @@ class PeerNode:
                   self.engine.events.failed)
         return 2
 
-    def _next(self, timeout: float) -> tuple[Any, ...] | None:
-        """The next item, control queue first; None when nothing came within ``timeout``."""
-        got = self._items.acquire(timeout=timeout) if timeout > 0 else self._items.acquire(
-            blocking=False)
-        if not got:
-            return None
-        try:
-            return self.control.get_nowait()
-        except queue.Empty:
-            return self.data.get_nowait()
-
-    def _handle(self, session: Any, ev: tuple[Any, ...]) -> None:
-        kind, a, b = ev
-        if kind == "data":
-            self.engine.on_sample(a, b, checked=True)
-        elif kind == "frame":
-            self.engine.on_own_frames(self._frame_batch((a, b)))
-        elif kind == "ros2" and self.ros2 is not None:
-            self.ros2.on_sample(a, b)
-        elif kind == "live":
-            self.engine.on_liveliness(a, b)
-        elif kind == "clash" and self.clash is not None:
-            was = self.clash.conflict
-            self.clash.on_info(a)
-            if self.clash.conflict is not None and was is None:
-                self.engine.events.clash(self.clash.as_dict() or {})
-                self._refresh_snapshot()
-
-    def _frame_batch(self, first: tuple[bytes, str | None]) -> list[tuple[bytes, str | None]]:
-        """``first`` and every other own frame already waiting on the control queue (the
-        other control items are handled on the way)."""
-        batch = [first]
-        others: list[tuple[Any, ...]] = []
-        while self._items.acquire(blocking=False):
-            try:
-                item = self.control.get_nowait()
-            except queue.Empty:
-                self._items.release()  # that permit is a data item's
-                break
-            if item[0] == "frame":
-                batch.append((item[1], item[2]))
-            else:
-                others.append(item)
-        for item in others:
-            self._handle(None, item)
-        return batch
+    def _handle(self, control: list[tuple[Any, ...]], data: list[tuple[Any, ...]]) -> None:
+        """One batch from the inbox: control items in order (own frames that waited together
+        as one batch, after the others), then the other robots' samples."""
+        frames: list[tuple[bytes, str | None]] = []
+        for kind, a, b in control:
+            if kind == "frame":
+                frames.append((a, b))
+            elif kind == "ros2" and self.ros2 is not None:
+                self.ros2.on_sample(a, b)
+            elif kind == "live":
+                self.engine.on_liveliness(a, b)
+            elif kind == "clash" and self.clash is not None:
+                was = self.clash.conflict
+                self.clash.on_info(a)
+                if self.clash.conflict is not None and was is None:
+                    self.engine.events.clash(self.clash.as_dict() or {})
+                    self._refresh_snapshot()
+        if frames:
+            self.engine.on_own_frames(frames)
+        # One at a time, each advancing the rounds: a round that a sample completes votes
+        # (or decides) before the rest of the batch is decoded. Measured with 16 robots at
+        # 10 Hz, advancing once per batch made the median frame-to-decision latency worse.
+        for _, key, payload in data:
+            self.engine.on_sample(key, payload, checked=True)
 
     def _ask_clash(self, session: Any) -> None:
         try:

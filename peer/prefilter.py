@@ -22,6 +22,7 @@ from collections.abc import Callable
 from codec import CodecError, parse_key
 from peer import guard as G
 from peer.budget import SenderBudget
+from peer.drops import DropInjector
 
 log = logging.getLogger(__name__)
 
@@ -42,14 +43,17 @@ class KeyFilter:
         self._lock = threading.Lock()
         self._rl = G.RateLimitedLog(log, log_rate_per_s, clock)
 
-    def admit(self, key: str) -> bool:
-        """False when the sample is shed (and counted); True: on to the loop."""
+    def admit(self, key: str, drops: DropInjector | None = None) -> bool:
+        """False when the sample is shed (and counted); True: on to the loop. ``drops``: the
+        injected loss, drawn first, where a lossy link would lose the message."""
         try:
             parsed = parse_key(key)
         except CodecError:
             return True
         if parsed.kind not in KINDS or parsed.fleet != self.fleet:
             return True
+        if drops is not None and drops.drop(parsed.kind):
+            return False
         return self.check(parsed.kind, parsed.robot, parsed.human, key) is None
 
     def check(self, kind: str, robot: str, human: int | None, key: str) -> str | None:

@@ -34,6 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--humans", type=int, default=1)
     p.add_argument("--scenario", type=int, default=3, choices=[1, 2, 3])
     p.add_argument("--seconds", type=float, default=30.0)
+    p.add_argument("--rate", type=float, default=10.0, metavar="HZ",
+                   help="frames per second, at most the contract's 10 (a slower clock for "
+                        "a fleet larger than the machine carries at 10 Hz)")
     p.add_argument("--drop", type=float, default=0.3, help="loss probability per message")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the summary")
@@ -86,6 +89,9 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if not args.seconds > 0:
         return usage_error("demo", f"--seconds must be > 0, got {args.seconds}")
+    if not 0.0 < args.rate <= 10.0:
+        # The peers' per-sender budgets (peer/budget.py) allow what 10 Hz implies.
+        return usage_error("demo", f"--rate must be within (0, 10] Hz, got {args.rate}")
     if not 1 <= args.port <= 65535:
         return usage_error("demo", f"--port must be within 1..65535, got {args.port}")
     if args.weights is not None and not Path(args.weights).is_file():
@@ -294,7 +300,8 @@ def swarm_spec(args: argparse.Namespace, cam: CameraOptions, weights: str | None
                      peer_args=["--detector", cam.detector, "--identity",
                                 "frame" if world.ids == "oracle" else "track", *ros2_peer,
                                 *args.peer_arg],
-                     sim_args=[*cam.argv(), *world.argv(), *ros2_sim])
+                     sim_args=["--rate", f"{args.rate:g}", *cam.argv(), *world.argv(),
+                               *ros2_sim])
 
 
 def _open_session(connect: str, listen: str, secure: str | None = None):
