@@ -108,6 +108,8 @@ def test_sim_rejects_bad_local_input(files, args, needles):
     (["--json", "/"], ["--json /: is a directory"]),
     (["--weights", "/nonexistent/bank.pt"], ["--weights /nonexistent/bank.pt: no such file"]),
     (["--seconds", "-3"], ["--seconds must be > 0"]),
+    (["--rate", "0"], ["--rate must be within (0, 10] Hz"]),
+    (["--rate", "25"], ["--rate must be within (0, 10] Hz"]),
 ])
 def test_demo_checks_its_outputs_and_flags_before_it_starts(files, args, needles):
     args = [a.format(**files) for a in args]
