@@ -100,18 +100,21 @@ def check_f32(
         src = src.reshape(shape)  # an empty list stands for an empty (0, k) array
     if src.shape != shape:
         raise fail("size", where, f"expected shape {shape}, got {src.shape}")
-    with np.errstate(over="ignore", invalid="ignore"):
-        out = np.array(src, dtype=np.float32, order="C", copy=True)
+    if src.dtype == np.float32:  # off the wire: nothing to overflow in the cast
+        out = np.array(src, order="C", copy=True)
+    else:
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = np.array(src, dtype=np.float32, order="C", copy=True)
     finite = np.isfinite(out)
     if not finite.all():
         idx = _first(~finite)
         raise fail("nonfinite", where, f"expected finite values, got {out[idx]} at {idx}")
-    bad = np.zeros(shape, dtype=bool)
-    if lo is not None:
-        bad |= out < lo
-    if hi is not None:
-        bad |= out > hi
-    if bad.any():
+    if out.size and ((lo is not None and out.min() < lo) or (hi is not None and out.max() > hi)):
+        bad = np.zeros(shape, dtype=bool)
+        if lo is not None:
+            bad |= out < lo
+        if hi is not None:
+            bad |= out > hi
         idx = _first(bad)
         raise fail("range", where, f"expected values in {_bounds(lo, hi)}, got {out[idx]} at {idx}")
     return out

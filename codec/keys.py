@@ -15,6 +15,7 @@ Every bad argument or key raises CodecError(reason="key").
 
 from __future__ import annotations
 
+import functools
 import re
 from typing import NamedTuple
 
@@ -155,6 +156,14 @@ def parse_key(key: object) -> ParsedKey:
     """(kind, fleet, robot, human|None) of a concrete key; CodecError(reason="key") otherwise."""
     if not isinstance(key, str):
         raise _bad(f"expected a str key, got {type(key).__name__}")
+    return _parse_str_key(key)
+
+
+# A fleet's keys are few (robots x kinds x workers) and each sample's key is parsed in the
+# callback, in the loop and by the decoder: parse each once. Bounded, so that a stranger
+# inventing keys only evicts; a key that fails is not kept (it raises every time).
+@functools.lru_cache(maxsize=4096)
+def _parse_str_key(key: str) -> ParsedKey:
     parts = key.split("/")
     if len(parts) < 4 or parts[0] != ROOT or _ID.fullmatch(parts[1]) is None:
         raise _bad(f"not a swarm key: {key!r}")

@@ -149,6 +149,13 @@ class Round:
     vote_timed_out: bool = False  # phase 2 ended with an expected vote missing
     decided: bool = False  # the caller has run its decision for this frame
     spread_taken: bool = False
+    # Who is waited for and why, computed once per change: the caller asks after every
+    # sample (ready) and again for the next wake-up, each a pass over every peer.
+    _waits: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def changed(self) -> None:
+        """What came or who is expected changed: the waits are computed again."""
+        self._waits.clear()
 
     @property
     def adaptive(self) -> bool:
@@ -157,6 +164,7 @@ class Round:
     # -- what came ---------------------------------------------------------------------------
     def add(self, kind: str, robot: str, human: int, payload: Any,
             now: float | None = None) -> None:
+        self._waits.clear()
         t = self.t_start if now is None else max(now, self.t_start)
         if kind == SEEN:
             self.seen[robot] = frozenset(int(h) for h in payload)
@@ -187,6 +195,12 @@ class Round:
     # -- phase 1: embeddings -----------------------------------------------------------------
     def pending(self) -> list[tuple[str, bool]]:
         """(peer, likely) for every expected peer that has not delivered what we need."""
+        cached = self._waits.get("pending")
+        if cached is None:
+            cached = self._waits["pending"] = self._pending()
+        return cached
+
+    def _pending(self) -> list[tuple[str, bool]]:
         out = []
         for j in sorted(self.expected):
             if j in self.seen:
@@ -203,7 +217,11 @@ class Round:
         return out
 
     def _emb_waits(self) -> list[tuple[str, Why]]:
-        return [(j, Why.LIKELY if lk else Why.UNLIKELY) for j, lk in self.pending()]
+        cached = self._waits.get("emb")
+        if cached is None:
+            cached = self._waits["emb"] = [(j, Why.LIKELY if lk else Why.UNLIKELY)
+                                           for j, lk in self.pending()]
+        return cached
 
     def waiting_for(self, now: float) -> set[str]:
         """Expected peers phase 1 still waits for at ``now``."""
@@ -221,6 +239,7 @@ class Round:
         self.silent = sorted(self.expected - set(self.seen))
         self.vote_deadline = max(now, self.deadline) + self.vote_deadline_s
         self.prev_voters = set(self.likely.voted) if self.likely is not None else set()
+        self.changed()
 
     @property
     def voters(self) -> set[str]:
@@ -233,6 +252,12 @@ class Round:
     def _vote_waits(self) -> list[tuple[str, Why]]:
         """(voter, why) for every expected voter whose votes are incomplete, and ("*",
         ANYONE) when the adaptive rule gives a robot that just came into view a chance."""
+        cached = self._waits.get("vote")
+        if cached is None:
+            cached = self._waits["vote"] = self._vote_waits_now()
+        return cached
+
+    def _vote_waits_now(self) -> list[tuple[str, Why]]:
         out = []
         for j in sorted(self.voters):
             known = self.humans_of(j)
@@ -261,14 +286,14 @@ class Round:
     # -- timing ------------------------------------------------------------------------------
     def next_wake(self, now: float) -> float | None:
         """The next moment at which this round's state can change without a message."""
-        if self.state is State.GATHERING_EMBEDDINGS:
-            waits = self._emb_waits()
-        elif self.state is State.GATHERING_VOTES:
-            waits = self._vote_waits()
-        else:
+        if self.state is State.DONE:
             return None
-        future = [t for t in (wait_until(self, why) for _, why in waits) if t > now]
-        return min(future) if future else None
+        wakes = self._waits.get("wakes")
+        if wakes is None:
+            waits = (self._emb_waits() if self.state is State.GATHERING_EMBEDDINGS
+                     else self._vote_waits())
+            wakes = self._waits["wakes"] = sorted(wait_until(self, why) for _, why in waits)
+        return next((t for t in wakes if t > now), None)
 
     def arrival_spread(self) -> float | None:
         """Last minus first arrival among the peers that delivered during phase 1."""
@@ -437,6 +462,7 @@ class FrameGather:
             self.pending[frame] = keep
         rnd = self.rounds.get(frame)
         if rnd is not None and rnd.state is not State.DONE:
+            rnd.changed()
             for table in (rnd.emb, rnd.votes):
                 for h in [h for h, by in table.items() if robot in by and h not in humans]:
                     del table[h][robot]
@@ -448,6 +474,7 @@ class FrameGather:
     def peer_left(self, robot: str) -> None:
         for rnd in self.rounds.values():
             rnd.expected.discard(robot)
+            rnd.changed()
 
     # -- progress ----------------------------------------------------------------------------
     def next_deadline(self, now: float) -> float | None:

@@ -81,7 +81,9 @@ class Guard:
         self.by_reason: Counter[str] = Counter()
         self.accepted: Counter[str] = Counter()
         self.current: int | None = None  # newest own frame index
-        self._seen: set[tuple[str, int, int, str]] = set()
+        # Replay memory, per frame: (robot, human, kind) admitted; whole frames are forgotten
+        # once they fall below the stale horizon.
+        self._seen: dict[int, set[tuple[str, int, str]]] = {}
         self._rl = RateLimitedLog(log, log_rate_per_s, clock)
 
     # -- bookkeeping -------------------------------------------------------------------------
@@ -105,8 +107,8 @@ class Guard:
         if self.current is None or frame > self.current:
             self.current = frame
             horizon = frame - self.stale_frames
-            if self._seen and len(self._seen) > 64:
-                self._seen = {k for k in self._seen if k[2] >= horizon}
+            for f in [f for f in self._seen if f < horizon]:
+                del self._seen[f]
 
     def reset(self) -> None:
         """A new episode started (frame indices went back): forget frames and replays."""
@@ -134,10 +136,11 @@ class Guard:
             if frame > self.current + self.future_frames:
                 self.reject(FUTURE, kind, f"frame {frame}, current {self.current}")
                 return FUTURE
-        ident = (msg_robot, int(human), int(frame), kind)
-        if ident in self._seen:
+        ident = (msg_robot, int(human), kind)
+        of_frame = self._seen.setdefault(int(frame), set())
+        if ident in of_frame:
             self.reject(REPLAY, kind, f"{msg_robot} human {human} frame {frame} again")
             return REPLAY
-        self._seen.add(ident)
+        of_frame.add(ident)
         self.accepted[kind] += 1
         return None
