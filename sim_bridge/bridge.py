@@ -215,6 +215,29 @@ def wait_for_robots(session, fleet: str, n: int, timeout_s: float,
             time.sleep(0.2)
 
 
+# Longest wait for the alive robots' frame subscriptions to reach us, after their tokens.
+MATCH_WAIT_S = 2.0
+
+
+def wait_for_routes(pubs: list[Any], timeout_s: float, stop: threading.Event) -> bool:
+    """Until every publisher in ``pubs`` has a matching subscriber (Zenoh's matching status),
+    at most ``timeout_s``; True when they all have."""
+    def matched(pub: Any) -> bool:
+        status = getattr(pub, "matching_status", None)  # None: not a Zenoh publisher (tests)
+        return status is None or bool(status.matching)
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        missing = sum(not matched(p) for p in pubs)
+        if not missing:
+            return True
+        if time.monotonic() >= deadline or stop.is_set():
+            log.warning("sim: %d of %d robots' frame subscriptions not seen after %.1f s",
+                        missing, len(pubs), timeout_s)
+            return False
+        stop.wait(0.01)
+
+
 def put_with_source(pub: Any, payload: bytes, seq: int) -> None:
     """Publish with the publisher's id as source info: the robots follow one frame source
     by it, and ignore a frame index jump from anyone else (peer/follow.py)."""
@@ -275,9 +298,10 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
     if cfg.wait_robots > 0:
         alive = wait_for_robots(session, cfg.fleet, cfg.wait_robots, cfg.wait_s, stop)
         log.info("sim: %d robots alive %s", len(alive), alive)
-        # A robot declares its subscriptions around its token: let them all land before
-        # frame 0, or its first frame may find no route yet.
-        stop.wait(0.3)
+        # A robot declares its subscriptions around its token: let them land before frame 0,
+        # or its first frame may find no route yet (on a loaded host a fixed pause was not
+        # always enough).
+        wait_for_routes([pubs[r] for r in alive if r in pubs], MATCH_WAIT_S, stop)
     published = 0
     for k in paced_frames(round(cfg.seconds * cfg.rate_hz), cfg.rate_hz, stop):
         wf, future = source.next()
