@@ -278,9 +278,9 @@ class FleetIds:
         cfg = self.cfg
         tracks = [t for t in matched if t.id in self.held]
         by_robot: dict[str, list[TrackReport]] = {}
+        # Aliased ids too: a robot that has not merged yet still reports one,
+        # and the merge rule may need to follow it there (its birth decides, not our alias).
         for e in self.entries.values():
-            if e.alias is not None:
-                continue
             for r, rep in e.reports.items():
                 if r != self.robot and rep.frame >= frame - cfg.merge_age_frames:
                     by_robot.setdefault(r, []).append(rep)
@@ -325,7 +325,7 @@ class FleetIds:
                     continue
                 y = rep.human
                 ey = self.entries.get(y)
-                if y == x or y in held_now or ey is None or ey.alias is not None:
+                if y == x or y in held_now or ey is None:
                     continue
                 if (ey.born, y) >= (bx, x):
                     continue  # the other robot moves to ours, not we to its

@@ -143,3 +143,23 @@ def test_reports_waiting_for_an_own_frame_are_bounded():
         f.receive([_report("r2", k, 777, 3.0, 3.0)])
     assert len(f._pending) == MAX_PENDING
     assert f._pending[-1].frame == MAX_PENDING + 499  # the newest kept
+
+
+def test_merge_follows_another_robot_to_an_id_we_once_moved_away_from():
+    # We once merged id 555 into 444 (555 is an alias here), and 444 is gone since. Another
+    # robot never made that merge and still calls the worker 555; our new track minted its
+    # own id. 555 is the older: we move to it (before, the alias hid it for good and the two
+    # robots kept two names for one worker).
+    from swarm.tracking.fleet import _Entry
+
+    f = FleetIds("r1", FleetConfig(merge_frames=3))
+    t = _track(1, 3.0, 3.0)
+    (mine,), _, _ = f.assign(0, [t], [t])
+    f.entries[555] = _Entry(-10, {}, alias=444)
+    ids = []
+    for k in range(1, 6):
+        f.receive([_report("r2", k - 1, 555, 3.05, 3.0, born=-10)])
+        got, _, _ = f.assign(k, [t], [t])
+        ids.append(got[0])
+    assert ids == [mine, mine, 555, 555, 555]
+
