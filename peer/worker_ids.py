@@ -85,7 +85,8 @@ class WorkerIds:
         return {"identity": self.mode, "tracks": len(self.ident.tracker.tracks),
                 "held": sorted(f.held.values()), "known_ids": len(f.entries),
                 "minted": f.minted, "adopted": f.adopted, "merged": f.merged,
-                "released": f.released, "ambiguous": f.ambiguous}
+                "released": f.released, "ambiguous": f.ambiguous,
+                "revived": f.revived}
 
     def receive(self, msg: SeenMsg) -> None:
         if self.ident is not None:

@@ -27,6 +27,15 @@ reports name the same worker alike:
    well in the same frame (then they are two workers), the track switches to Y. The holder
    of the older id never moves, so the two converge on it.
 
+6. **Revive.** A worker out of every robot's view for longer than a track's gap comes back
+   under a new id, often minted (rule 2 will not adopt next to another same-dressed
+   worker). When a track's id was minted after an older id went dormant (nobody has
+   reported it for ``dormant_frames``, but within ``revive_s``; it named a worker for a
+   while and was not merged or given up), that dormant id is the only one that explains the
+   track, the track the only young one it explains, and no live id explains the track as
+   well, the track takes the dormant id back. The other robots holding the young id then
+   merge into it (rule 5: it is older).
+
 **Pairing.** Rules 4 and 5 compare our tracks with another robot's reports of one frame *as
 a whole*: a Hungarian assignment of our named tracks to that robot's latest fresh reports,
 where a track or a report may also stay unpaired at ``pair_miss_nats``. A pair is confident
@@ -113,12 +122,24 @@ class FleetConfig:
     # Pairing our tracks with another robot's reports (rules 4 and 5): the cost of leaving a
     # track or a report unpaired (nats; a fit costs up to ~15 at the gate, a typical one 2-6).
     pair_miss_nats: float = 10.0
+    # Reviving a dormant id (rule 6): an id that named a worker for revive_min_life_frames
+    # and that nobody has reported for dormant_frames (but within revive_s) is taken back by
+    # the one track, named by an id minted after it vanished (at most revive_window_s ago),
+    # that it alone can explain.
+    dormant_frames: int = 10
+    revive_s: float = 30.0
+    revive_window_s: float = 10.0
+    revive_min_life_frames: int = 20
 
     def __post_init__(self) -> None:
         if self.dt_s <= 0 or self.memory_s <= 0 or self.merge_frames < 1:
             raise ValueError("dt_s and memory_s must be positive, merge_frames >= 1")
         if self.pair_miss_nats <= 0 or self.ambiguity_nats < 0:
             raise ValueError("pair_miss_nats must be positive, ambiguity_nats >= 0")
+        if self.dormant_frames < 1 or self.revive_s < 0 or self.revive_window_s < 0 or \
+                self.revive_min_life_frames < 0:
+            raise ValueError("dormant_frames >= 1; revive_s, revive_window_s and "
+                             "revive_min_life_frames >= 0")
 
 
 @dataclass
@@ -191,6 +212,7 @@ class FleetIds:
         self.merged = 0
         self.released = 0
         self.ambiguous = 0
+        self.revived = 0
 
     def reset(self) -> None:
         self.held.clear()
@@ -256,6 +278,7 @@ class FleetIds:
         if released:  # the tracks that let go are no longer named: pair the others anew
             pairings = self._pairings(frame, matched)
         renames = self._merge(frame, matched, pairings)
+        renames.update(self._revive(frame, matched))
         new = [t for t in matched if t.id not in self.held]
         if new:
             self._adopt_or_mint(frame, new)
@@ -278,7 +301,7 @@ class FleetIds:
         cfg = self.cfg
         tracks = [t for t in matched if t.id in self.held]
         by_robot: dict[str, list[TrackReport]] = {}
-        # Aliased ids too: a robot that has not merged yet still reports one,
+        # Aliased ids too: a robot that has not merged (or revived) yet still reports one,
         # and the merge rule may need to follow it there (its birth decides, not our alias).
         for e in self.entries.values():
             for r, rep in e.reports.items():
@@ -354,6 +377,96 @@ class FleetIds:
                           self.robot, t.id, x, y, frame)
         self._merge_runs = {k: n for k, n in runs.items() if k[1] not in renames.values()}
         return renames
+
+    def _last_frame(self, e: _Entry) -> int:
+        return max((r.frame for r in e.reports.values()), default=-1)
+
+    def _revive(self, frame: int, matched: Sequence[Track]) -> dict[int, int]:
+        """Rule 6: a track whose id was minted after an older id went dormant nearby takes the
+        older id back (the worker was out of every robot's view for longer than a track's
+        gap). {young id: revived id}."""
+        cfg = self.cfg
+        held_now = set(self.held.values())
+        young = []
+        for t in matched:
+            y = self.held.get(t.id)
+            ey = self.entries.get(y) if y is not None else None
+            if ey is not None and ey.alias is None and \
+                    frame - ey.born <= round(cfg.revive_window_s / cfg.dt_s):
+                young.append((t, y, ey))
+        if not young:
+            return {}
+        oldest = frame - round(cfg.revive_s / cfg.dt_s)
+        dormant, live = [], []
+        # Per robot, the frames from which its tracks carry the ids it reports now.
+        since: dict[str, set[int]] = {}
+        for e in self.entries.values():
+            for r, rep in e.reports.items():
+                since.setdefault(r, set()).add(rep.since)
+        for h, e in self.entries.items():
+            if e.alias is not None:
+                continue
+            last = self._last_frame(e)
+            if h not in held_now and oldest <= last < frame - cfg.dormant_frames:
+                # Only an id that named a worker for a while: the ids that two robots minted
+                # at once and merged within a few frames stay behind as short-lived ghosts.
+                if last - e.born >= cfg.revive_min_life_frames and \
+                        not self._renamed(e, since):
+                    dormant.append((h, e, last))
+            elif last >= frame - cfg.dormant_frames:
+                live.append((h, e))
+        if not dormant:
+            return {}
+        cost = np.full((len(young), len(dormant)), _FORBIDDEN)
+        for i, (t, y, ey) in enumerate(young):
+            for j, (h, e, last) in enumerate(dormant):
+                if last > ey.born or (e.born, h) >= (ey.born, y) or (t.id, h) in self._cooldown:
+                    continue  # it was seen after the young id appeared, or it is younger
+                rep = e.latest()
+                c = self._fits(t, rep, frame) if rep is not None else None
+                if c is not None:
+                    cost[i, j] = c
+        rows, cols = linear_sum_assignment(cost)
+        out: dict[int, int] = {}
+        for i, j in zip(rows.tolist(), cols.tolist(), strict=True):
+            c = cost[i, j]
+            if c >= _FORBIDDEN:
+                continue
+            # By elimination only: the one dormant id that could be this worker, and this the
+            # one young track that could be it (a guess between two would be a coin flip).
+            if (np.delete(cost[i], j) < _FORBIDDEN).any() or \
+                    (np.delete(cost[:, j], i) < _FORBIDDEN).any():
+                continue
+            t, y, ey = young[i]
+            # A live id (another worker's, or this one's under the young name) that explains
+            # the track as well: leave it to the merge rule.
+            if any(self._fits_below(t, e, frame, c + cfg.ambiguity_nats)
+                   for h, e in live if h != y):
+                continue
+            x = dormant[j][0]
+            self.held[t.id] = x
+            self.since[t.id] = frame
+            ey.alias = x
+            out[y] = x
+            self.revived += 1
+            log.debug("%s: track %d revives fleet id %d (was %d) at frame %d", self.robot, t.id,
+                      x, y, frame)
+        return out
+
+    def _renamed(self, e: _Entry, since: dict[str, set[int]]) -> bool:
+        """Some robot that reported this id went on under another one right after its last
+        report of it (a track of that robot carries an id from then): the id was merged or
+        given up, not left behind by a worker who walked out of view."""
+        span = self.cfg.merge_age_frames + 1
+        return any(f in since.get(r, ()) for r, rep in e.reports.items()
+                   for f in range(rep.frame + 1, rep.frame + span + 1))
+
+    def _fits_below(self, t: Track, e: _Entry, frame: int, bound: float) -> bool:
+        rep = e.latest()
+        if rep is None or rep.frame >= frame:
+            return False
+        c = self._fits(t, rep, frame)
+        return c is not None and c < bound
 
     def _release_conflicts(self, frame: int, matched: Sequence[Track],
                            pairings: dict[str, _Pairing]) -> dict[int, int]:

@@ -131,3 +131,24 @@ def test_two_workers_dressed_alike_side_by_side_seen_first_at_once_end_with_one_
     run = run_scene(ROBOTS[2:], [a, b], 90, seed=9)
     one_id_each(run, [a, b], settle=10)
     assert run.agreement(settle=10) == 1.0
+
+
+def test_a_worker_back_next_to_a_same_dressed_one_takes_its_old_id_back():
+    # Worker 1 is out of every robot's view for 5 s (beyond the trackers' 2 s gap) and comes
+    # back a metre from worker 2, dressed alike: too close to adopt an id at once, so its
+    # track mints; once it walks off, nobody's live id explains it and its old id, dormant
+    # since it vanished, does: the robots take that back (rule 6) instead of a second name.
+    def path1(k: int):
+        if k < 60:
+            return line((3.0, 3.0), (5.0, 5.0), 40)(k)
+        if k < 110:
+            return None
+        return line((6.2, 6.0), (9.0, 9.0), 50, start=110)(k)
+
+    w1 = Worker(1, path1, GREY)
+    w2 = Worker(2, line((7.0, 6.0), (7.0, 6.0), 1), GREY)
+    run = run_scene(ROBOTS, [w1, w2], 200, seed=10)
+    before = {f[1] for fs in run.names.values() for f in fs[20:60] if 1 in f}
+    after = {f[1] for fs in run.names.values() for f in fs[180:] if 1 in f}
+    assert len(before) == 1 and after == before
+    assert run.ids_of(2) == {run.names["r1"][199][2]}
