@@ -11,7 +11,9 @@ reports name the same worker alike:
    distance of the position, grown by how old the report is, plus the appearance distance;
    both gated; Hungarian over all new tracks at once). Candidates are the ids that no other
    own track holds: the other robots' tracks, and this robot's own ids of tracks that ended
-   (a worker coming back into view, or back into the hall).
+   (a worker coming back into view, or back into the hall). Next to another worker's id
+   that explains the track about as well (a coasting own track's, or one reported beside
+   it), it mints instead and leaves it to rule 5.
 3. **Mint.** A new track that matches nothing gets a new id, a hash of (robot, frame, track)
    into 0..2^31-1, born at this frame.
 4. **Let go.** One id on two workers (a robot adopted it for a worker walking close to the
@@ -281,7 +283,8 @@ class FleetIds:
         renames.update(self._revive(frame, matched))
         new = [t for t in matched if t.id not in self.held]
         if new:
-            self._adopt_or_mint(frame, new)
+            self._adopt_or_mint(frame, new, {self.held[t.id] for t in matched
+                                             if t.id in self.held})
         for tid, x in released.items():
             if tid in self.held:
                 renames[x] = self.held[tid]
@@ -503,11 +506,16 @@ class FleetIds:
         self._conflict_runs = {k: n for k, n in runs.items() if k[0] not in released}
         return released
 
-    def _adopt_or_mint(self, frame: int, new: Sequence[Track]) -> None:
+    def _adopt_or_mint(self, frame: int, new: Sequence[Track], seen_now: set[int]) -> None:
+        """``seen_now``: the ids of own tracks matched in this frame."""
         held_now = set(self.held.values())
         live = [(h, e) for h, e in self.entries.items() if e.alias is None]
         cands = [(h, e) for h, e in live if h not in held_now]
-        rivals = [(h, e) for h, e in live if h in held_now]
+        # Rivals: ids our coasting tracks hold. A track matched in this frame is another
+        # detection, so another worker than the new track's (a same-dressed worker a metre
+        # away once made the new track mint here, a fragment the merge rule did not always
+        # mend: IDF1 0.820 -> 0.844 and 0.616 -> 0.633 on the development recordings).
+        rivals = [(h, e) for h, e in live if h in held_now and h not in seen_now]
         cost = np.full((len(new), len(cands)), _FORBIDDEN)
         rival = np.full((len(new), len(rivals)), _FORBIDDEN)
         for i, t in enumerate(new):

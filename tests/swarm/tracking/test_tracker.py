@@ -163,3 +163,16 @@ def test_merge_follows_another_robot_to_an_id_we_once_moved_away_from():
         ids.append(got[0])
     assert ids == [mine, mine, 555, 555, 555]
 
+
+
+def test_a_new_track_beside_one_we_see_in_the_same_frame_adopts_rather_than_mints():
+    # r2 reports two same-dressed workers half a metre apart, 100 and 200; we see both in
+    # this frame, our track of the first already named 100. The new track fits 200; 100
+    # would fit it nearly as well, but our other track is matched to another detection right
+    # now, so 100 is not this worker: adopt 200 (before, it minted a third name).
+    f = FleetIds("r1")
+    a, b = _track(1, 3.0, 3.0), _track(2, 3.5, 3.0)
+    f.held[1], f.since[1] = 100, 0
+    f.receive([_report("r2", 9, 100, 3.0, 3.0, born=0), _report("r2", 9, 200, 3.5, 3.0, born=1)])
+    ids, _, _ = f.assign(10, [a, b], [a, b])
+    assert ids == [100, 200]
