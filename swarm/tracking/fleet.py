@@ -390,6 +390,7 @@ class FleetIds:
         gap). {young id: revived id}."""
         cfg = self.cfg
         held_now = set(self.held.values())
+        seen_now = {self.held[t.id] for t in matched if t.id in self.held}
         young = []
         for t in matched:
             y = self.held.get(t.id)
@@ -444,7 +445,7 @@ class FleetIds:
             # A live id (another worker's, or this one's under the young name) that explains
             # the track as well: leave it to the merge rule.
             if any(self._fits_below(t, e, frame, c + cfg.ambiguity_nats)
-                   for h, e in live if h != y):
+                   for h, e in live if h != y and h not in seen_now):
                 continue
             x = dormant[j][0]
             self.held[t.id] = x
