@@ -18,7 +18,10 @@ from .test_processes import ROBOTS, Swarm, reference_round, start_swarm
 
 pytestmark = pytest.mark.timeout(180)
 
-TRACK_FLAGS = ["--deadline-ms", "90", "--vote-deadline-ms", "90", "--grace-ms", "90",
+# Every message has to make its round for the comparison to hold: generous waits at a slow
+# frame clock, so that a scheduling hiccup of the host is not read as a different decision
+# (with 90 ms at 5 Hz a full-suite run once saw one vote differ).
+TRACK_FLAGS = ["--deadline-ms", "150", "--vote-deadline-ms", "150", "--grace-ms", "150",
                "--identity", "track"]
 
 
@@ -77,7 +80,7 @@ def test_tracking_peers_name_and_decide_as_the_in_process_evaluation(tracking_sw
     humans = {h for (_, _, h) in ref}
     assert len(humans) >= 2, "the episode shows fewer than two workers"
     t0 = time.time()
-    pub = FramePublisher(sw.session, frames, rate_hz=5.0).start()
+    pub = FramePublisher(sw.session, frames, rate_hz=3.0).start()
     pub.join(30)
     assert pub.sent == len(frames)
     want = {r: {(f, h) for (rr, f, h) in ref if rr == r} for r in ROBOTS}
