@@ -299,8 +299,8 @@ class Engine:
                now: float, checked: bool = False) -> None:
         # The injected loss first (where the link would lose it), then the cheap checks from
         # the key alone: a flood must not cost decoding. The node ran both in its callback.
-        if not checked and (self.drops.drop(kind) or
-                            self.keyfilter.check(kind, robot, key_human, key) is not None):
+        if not checked and self.keyfilter.check(kind, robot, key_human, key,
+                                                self.drops) is not None:
             return
         try:
             msg = decode_sample(key, payload)

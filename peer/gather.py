@@ -164,7 +164,7 @@ class Round:
     # -- what came ---------------------------------------------------------------------------
     def add(self, kind: str, robot: str, human: int, payload: Any,
             now: float | None = None) -> None:
-        self._waits.clear()
+        self.changed()
         t = self.t_start if now is None else max(now, self.t_start)
         if kind == SEEN:
             self.seen[robot] = frozenset(int(h) for h in payload)
@@ -217,11 +217,7 @@ class Round:
         return out
 
     def _emb_waits(self) -> list[tuple[str, Why]]:
-        cached = self._waits.get("emb")
-        if cached is None:
-            cached = self._waits["emb"] = [(j, Why.LIKELY if lk else Why.UNLIKELY)
-                                           for j, lk in self.pending()]
-        return cached
+        return [(j, Why.LIKELY if lk else Why.UNLIKELY) for j, lk in self.pending()]
 
     def waiting_for(self, now: float) -> set[str]:
         """Expected peers phase 1 still waits for at ``now``."""

@@ -4,9 +4,9 @@ Callbacks only put; the loop blocks for the first item and then takes everything
 waiting, without blocking again, and sorts it: *control* items (own frames, liveliness,
 clash replies, ROS 2 samples) before *data* (the other robots' seen, embeddings, votes), each
 in arrival order. So a flood on the data keys cannot delay a frame or a membership change by
-more than the time it takes to move the waiting items out of the queue, and everything that
-came together is handled together: at 16 robots a frame brings some 50 samples, and taking
-them one wake-up at a time costs the loop more than the samples themselves.
+more than the time it takes to move the waiting items out of the queue, and own frames that
+waited together arrive together (peer/freshness.py keeps the newest). At 16 robots a frame
+brings some 50 samples: one wake-up takes them all.
 
 ``queue.SimpleQueue`` is the whole mechanism: its put, get and qsize are C calls that never
 block a callback.
@@ -41,19 +41,13 @@ class Inbox:
         """(control, data) items waiting now, after blocking up to ``timeout`` s for the
         first; two empty lists when nothing came."""
         try:
-            first = self._q.get(timeout=timeout) if timeout > 0 else self._q.get_nowait()
+            items = [self._q.get(timeout=timeout) if timeout > 0 else self._q.get_nowait()]
         except queue.Empty:
             return [], []
-        control: list[tuple[Any, ...]] = []
-        data: list[tuple[Any, ...]] = []
-        item: tuple[Any, ...] | None = first
         # What is waiting now, not what keeps coming: a steady flood cannot hold the loop here.
-        for _ in range(self._q.qsize() + 1):
-            if item is None:
-                try:
-                    item = self._q.get_nowait()
-                except queue.Empty:
-                    break
-            (data if item[0] == DATA else control).append(item)
-            item = None
-        return control, data
+        for _ in range(self._q.qsize()):
+            try:
+                items.append(self._q.get_nowait())
+            except queue.Empty:
+                break
+        return ([it for it in items if it[0] != DATA], [it for it in items if it[0] == DATA])

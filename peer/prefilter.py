@@ -27,6 +27,7 @@ from peer.drops import DropInjector
 log = logging.getLogger(__name__)
 
 KINDS = frozenset({"embedding", "vote", "seen"})
+LOST = "lost"  # the injected loss took it (peer/drops.py counts it, not the guard)
 
 
 class KeyFilter:
@@ -52,12 +53,14 @@ class KeyFilter:
             return True
         if parsed.kind not in KINDS or parsed.fleet != self.fleet:
             return True
-        if drops is not None and drops.drop(parsed.kind):
-            return False
-        return self.check(parsed.kind, parsed.robot, parsed.human, key) is None
+        return self.check(parsed.kind, parsed.robot, parsed.human, key, drops) is None
 
-    def check(self, kind: str, robot: str, human: int | None, key: str) -> str | None:
-        """The reason ``robot``'s ``kind`` message on ``key`` is shed (counted), or None."""
+    def check(self, kind: str, robot: str, human: int | None, key: str,
+              drops: DropInjector | None = None) -> str | None:
+        """The reason ``robot``'s ``kind`` message on ``key`` is shed (counted), "lost" when
+        ``drops`` drew it (counted there), or None."""
+        if drops is not None and drops.drop(kind):
+            return LOST
         with self._lock:
             if robot == self.me:
                 # Our subscribers take remote samples only: someone else on our keys.

@@ -381,9 +381,6 @@ class FleetIds:
         self._merge_runs = {k: n for k, n in runs.items() if k[1] not in renames.values()}
         return renames
 
-    def _last_frame(self, e: _Entry) -> int:
-        return max((r.frame for r in e.reports.values()), default=-1)
-
     def _revive(self, frame: int, matched: Sequence[Track]) -> dict[int, int]:
         """Rule 6: a track whose id was minted after an older id went dormant nearby takes the
         older id back (the worker was out of every robot's view for longer than a track's
@@ -408,26 +405,27 @@ class FleetIds:
             for r, rep in e.reports.items():
                 since.setdefault(r, set()).add(rep.since)
         for h, e in self.entries.items():
-            if e.alias is not None:
+            rep = e.latest()
+            if e.alias is not None or rep is None:
                 continue
-            last = self._last_frame(e)
+            last = rep.frame
             if h not in held_now and oldest <= last < frame - cfg.dormant_frames:
                 # Only an id that named a worker for a while: the ids that two robots minted
                 # at once and merged within a few frames stay behind as short-lived ghosts.
                 if last - e.born >= cfg.revive_min_life_frames and \
                         not self._renamed(e, since):
-                    dormant.append((h, e, last))
+                    dormant.append((h, e, rep))
             elif last >= frame - cfg.dormant_frames:
                 live.append((h, e))
         if not dormant:
             return {}
         cost = np.full((len(young), len(dormant)), _FORBIDDEN)
         for i, (t, y, ey) in enumerate(young):
-            for j, (h, e, last) in enumerate(dormant):
-                if last > ey.born or (e.born, h) >= (ey.born, y) or (t.id, h) in self._cooldown:
+            for j, (h, e, rep) in enumerate(dormant):
+                if rep.frame > ey.born or (e.born, h) >= (ey.born, y) or \
+                        (t.id, h) in self._cooldown:
                     continue  # it was seen after the young id appeared, or it is younger
-                rep = e.latest()
-                c = self._fits(t, rep, frame) if rep is not None else None
+                c = self._fits(t, rep, frame)
                 if c is not None:
                     cost[i, j] = c
         rows, cols = linear_sum_assignment(cost)
