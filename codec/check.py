@@ -20,6 +20,12 @@ F32 = npt.NDArray[np.float32]
 I64 = npt.NDArray[np.int64]
 
 _ID = re.compile(ID_PATTERN)
+# Ids that matched ID_PATTERN once (a fleet has a few dozen; bounded against a flood of
+# distinct names): every message repeats its robot id, the regex need not.
+_GOOD_IDS: set[str] = set()
+_GOOD_IDS_MAX = 4096
+# Arrays up to this many values are checked value by value in Python (_all_within).
+_SMALL = 32
 
 
 def is_int(value: object) -> bool:
@@ -77,8 +83,11 @@ def check_id(value: object, where: str) -> str:
     """A robot id (or fleet name) matching ID_PATTERN."""
     if not isinstance(value, str):
         raise fail("schema", where, f"expected str, got {type(value).__name__}")
-    if _ID.fullmatch(value) is None:
-        raise fail("range", where, f"expected an id matching {ID_PATTERN}, got {value!r}")
+    if value not in _GOOD_IDS:
+        if _ID.fullmatch(value) is None:
+            raise fail("range", where, f"expected an id matching {ID_PATTERN}, got {value!r}")
+        if len(_GOOD_IDS) < _GOOD_IDS_MAX:
+            _GOOD_IDS.add(value)
     return value
 
 
@@ -105,6 +114,8 @@ def check_f32(
     else:
         with np.errstate(over="ignore", invalid="ignore"):
             out = np.array(src, dtype=np.float32, order="C", copy=True)
+    if _all_within(out, lo, hi):
+        return out
     finite = np.isfinite(out)
     if not finite.all():
         idx = _first(~finite)
@@ -118,6 +129,21 @@ def check_f32(
         idx = _first(bad)
         raise fail("range", where, f"expected values in {_bounds(lo, hi)}, got {out[idx]} at {idx}")
     return out
+
+
+def _all_within(out: F32, lo: float | None, hi: float | None) -> bool:
+    """All values finite and in [lo, hi] (the caller explains a failure). Messages carry
+    arrays of a few values, for which Python's comparisons beat NumPy's reductions by ~10x;
+    a comparison with NaN is False, so a NaN or infinity never passes."""
+    if out.size > _SMALL:
+        with np.errstate(invalid="ignore"):
+            if lo is None and hi is None:
+                return bool(np.isfinite(out).all())
+            return bool(np.isfinite(out).all() and (lo is None or out.min() >= lo)
+                        and (hi is None or out.max() <= hi))
+    lo_ = -math.inf if lo is None else lo
+    hi_ = math.inf if hi is None else hi
+    return all(lo_ <= x <= hi_ and x - x == 0.0 for x in out.ravel().tolist())
 
 
 def check_i64(
@@ -145,6 +171,10 @@ def check_i64(
         raise fail("size", where, f"expected {length} ints, got {n}")
     if max_len is not None and n > max_len:
         raise fail("size", where, f"expected at most {max_len} ints, got {n}")
+    # Plain ints in range (what the wire gives): one pass; anything else is explained item by
+    # item below.
+    if all(type(x) is int and lo <= x <= hi for x in items):
+        return np.array(items, dtype=np.int64)
     for i, item in enumerate(items):
         check_int(item, f"{where}[{i}]", lo, hi)
     return np.array([int(x) for x in items], dtype=np.int64)
