@@ -84,18 +84,44 @@ class GeometricDetector:
         self.obj_base_p = np.array([DETECTABILITY[o.cls] for o in objects])
         self.obj_colors = np.array([OBJECT_COLORS[o.cls] for o in objects], dtype=np.float64)
         self.num_objects = len(objects)
+        # The owner id of each of obj_points' points, flattened.
+        self.obj_owners = np.repeat(np.arange(len(objects)), self.obj_points.shape[1])
         self.num_humans = num_humans_in_scene
+
+    def scene_points(self, humans: list[HumanState]) -> np.ndarray:
+        """(O * S + 21 * H, 3): the objects' sample points, then every worker's body points
+        (``_human_points``). The same for every camera of a frame: the world makes it once
+        per frame and hands it to each ``detect``."""
+        return np.vstack([self.obj_points.reshape(-1, 3), *(_human_points(h) for h in humans)])
 
     # owner ids: objects 0..O-1, then humans 1000 + id, robots 2000 + index, obstacles -1.
     def detect(self, robot: str, frame: int, t_s: float, pose: np.ndarray, cam: CameraModel,
                humans: list[HumanState], occ: Occluders,
-               rng: np.random.Generator) -> FrameObservation:
+               rng: np.random.Generator, points: np.ndarray | None = None,
+               exclude_owner: int | None = None) -> FrameObservation:
         """One frame's detections: the objects, then the humans, then perhaps a false
-        positive, in that order (the order of the draws from ``rng``)."""
+        positive, in that order (the order of the draws from ``rng``).
+
+        ``points``: ``scene_points(humans)`` if the caller has it; ``exclude_owner``: the
+        occluders of that owner (the camera's own robot) block nothing."""
         eye = np.array([pose[0], pose[1], cam.mount_height_m])
         rows = _Rows()
-        self._detect_objects(rows, pose, cam, eye, occ, rng)
-        seen_humans = self._detect_humans(rows, pose, cam, eye, humans, occ, rng)
+        if points is None:
+            points = self.scene_points(humans)
+        # Projection and line of sight of every point at once (no draws from rng there).
+        uv, depth = project(points, pose, cam)
+        in_view = _in_view(uv, depth, cam)
+        los = np.zeros(len(points), dtype=bool)
+        if in_view.any():
+            owners = np.concatenate([self.obj_owners,
+                                     np.repeat(np.array([1000 + h.id for h in humans], np.int64),
+                                               _BODY_POINTS)])
+            los[in_view] = line_of_sight(eye, points[in_view], owners[in_view], occ,
+                                         exclude_owner)
+        n = self.obj_points.shape[0] * self.obj_points.shape[1]
+        self._detect_objects(rows, pose, cam, uv[:n], depth[:n], in_view[:n] & los[:n], rng)
+        seen_humans = self._detect_humans(rows, pose, cam, humans, uv[n:], depth[n:],
+                                          in_view[n:], los[n:], rng)
         self._false_positive(rows, cam, rng)
         visibility = visibility_ratio(rows.cls, seen_humans, self.num_humans)
         m = len(rows.cls)
@@ -108,18 +134,13 @@ class GeometricDetector:
             colors=np.asarray(rows.color, dtype=np.float32).reshape(m, 3),
             keypoints=rows.kps, visibility=float(visibility))
 
-    def _detect_objects(self, rows: _Rows, pose: np.ndarray, cam: CameraModel, eye: np.ndarray,
-                        occ: Occluders, rng: np.random.Generator) -> None:
-        """The static objects seen enough (visible share, range, box size) and drawn."""
+    def _detect_objects(self, rows: _Rows, pose: np.ndarray, cam: CameraModel,
+                        uv: np.ndarray, depth: np.ndarray, seen: np.ndarray,
+                        rng: np.random.Generator) -> None:
+        """The static objects seen enough (visible share, range, box size) and drawn, from
+        their sample points' projection and whether each is in view and in sight."""
         n_obj, n_pts, _ = self.obj_points.shape
-        pts = self.obj_points.reshape(-1, 3)
-        owners = np.repeat(np.arange(n_obj), n_pts)
-        uv, depth = project(pts, pose, cam)
-        in_view = _in_view(uv, depth, cam)
-        los = np.zeros(len(pts), dtype=bool)
-        if in_view.any():
-            los[in_view] = line_of_sight(eye, pts[in_view], owners[in_view], occ)
-        vis_frac = (in_view & los).reshape(n_obj, n_pts).mean(axis=1)
+        vis_frac = seen.reshape(n_obj, n_pts).mean(axis=1)
         centre_depth = depth.reshape(n_obj, n_pts)[:, n_pts - 2]
         cand = np.flatnonzero(vis_frac >= self.cfg.min_visible)
         boxes, ok = _boxes_from_corners(self.obj_corners[cand], pose, cam)
@@ -132,19 +153,16 @@ class GeometricDetector:
             rows.add(self.obj_cls[i], self._jitter(box, cam, rng), conf, -1,
                      np.clip(self.obj_colors[i] + rng.normal(0, 0.04, 3), 0, 1))
 
-    def _detect_humans(self, rows: _Rows, pose: np.ndarray, cam: CameraModel, eye: np.ndarray,
-                       humans: list[HumanState], occ: Occluders,
-                       rng: np.random.Generator) -> int:
-        """The workers seen and drawn, with their keypoints; returns how many."""
+    def _detect_humans(self, rows: _Rows, pose: np.ndarray, cam: CameraModel,
+                       humans: list[HumanState], uv: np.ndarray, depth: np.ndarray,
+                       in_view: np.ndarray, los: np.ndarray, rng: np.random.Generator) -> int:
+        """The workers seen and drawn, with their keypoints; returns how many. ``uv`` ..
+        ``los``: their body points' (``_BODY_POINTS`` each, worker after worker) projection,
+        in view and in sight."""
         seen_humans = 0
-        for h in humans:
-            body = _human_points(h)
-            uvb, db = project(body, pose, cam)
-            inv = _in_view(uvb, db, cam)
-            losb = np.zeros(len(body), dtype=bool)
-            if inv.any():
-                losb[inv] = line_of_sight(eye, body[inv], np.full(int(inv.sum()), 1000 + h.id),
-                                          occ)
+        for k, h in enumerate(humans):
+            part = slice(k * _BODY_POINTS, (k + 1) * _BODY_POINTS)
+            uvb, db, inv, losb = uv[part], depth[part], in_view[part], los[part]
             vf = float((inv & losb).mean())
             if vf < self.cfg.min_visible:
                 continue
@@ -280,6 +298,9 @@ def _boxes_from_corners(corners: np.ndarray, pose: np.ndarray, cam: CameraModel
 def _clip(x: float, lo: float, hi: float) -> float:
     """np.clip of one number without NumPy's per-call overhead."""
     return float(min(max(x, lo), hi))
+
+
+_BODY_POINTS = NUM_KEYPOINTS + 4
 
 
 def _human_points(h: HumanState) -> np.ndarray:

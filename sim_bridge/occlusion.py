@@ -42,21 +42,35 @@ class Occluders:
 
 
 def line_of_sight(eye: np.ndarray, points: np.ndarray, point_owners: np.ndarray,
-                  occ: Occluders) -> np.ndarray:
-    """(P,) bool: the straight ray from eye (3,) to each point (P, 3) is unobstructed."""
+                  occ: Occluders, exclude_owner: int | None = None) -> np.ndarray:
+    """(P,) bool: the straight ray from eye (3,) to each point (P, 3) is unobstructed.
+
+    ``exclude_owner``: the occluders of this owner block nothing (the camera's own robot).
+    Only the ray/edge pairs whose crossing lies on the edge (``0 <= u <= 1``, usually a few
+    per cent) go on to the height and owner tests; each pair's arithmetic is the same as if
+    every test ran on every pair, so the result is too.
+    """
     if len(occ.edges) == 0 or len(points) == 0:
         return np.ones(len(points), dtype=bool)
     o = eye[:2]
     d = points[:, :2] - o                          # (P, 2) ray directions (t in [0, 1])
     a = occ.edges[:, 0]                            # (E, 2)
     e = occ.edges[:, 1] - a                        # (E, 2)
-    denom = d[:, None, 0] * e[None, :, 1] - d[:, None, 1] * e[None, :, 0]   # (P, E)
-    ao = a[None, :, :] - o[None, None, :]          # (1, E, 2)
+    ao = a - o                                     # (E, 2)
+    d0, d1 = d[:, 0, None], d[:, 1, None]          # (P, 1)
+    denom = d0 * e[None, :, 1] - d1 * e[None, :, 0]   # (P, E)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = (ao[..., 0] * e[None, :, 1] - ao[..., 1] * e[None, :, 0]) / denom
-        u = (ao[..., 0] * d[:, None, 1] - ao[..., 1] * d[:, None, 0]) / denom
-    hit = (np.abs(denom) > 1e-12) & (t > 1e-6) & (t < 1.0 - 1e-6) & (u >= 0.0) & (u <= 1.0)
-    ray_z = eye[2] + t * (points[:, None, 2] - eye[2])
-    hit &= ray_z < occ.tops_m[None, :]
-    hit &= occ.owners[None, :] != point_owners[:, None]
-    return ~hit.any(axis=1)
+        u = (ao[None, :, 0] * d1 - ao[None, :, 1] * d0) / denom
+    pi, ei = np.nonzero((u >= 0.0) & (u <= 1.0))
+    den = denom[pi, ei]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (ao[:, 0] * e[:, 1] - ao[:, 1] * e[:, 0])[ei] / den
+    hit = (np.abs(den) > 1e-12) & (t > 1e-6) & (t < 1.0 - 1e-6)
+    ray_z = eye[2] + t * (points[:, 2] - eye[2])[pi]
+    hit &= ray_z < occ.tops_m[ei]
+    hit &= occ.owners[ei] != point_owners[pi]
+    if exclude_owner is not None:
+        hit &= occ.owners[ei] != exclude_owner
+    blocked = np.zeros(len(points), dtype=bool)
+    blocked[pi[hit]] = True
+    return ~blocked

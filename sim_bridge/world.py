@@ -267,13 +267,12 @@ class World:
             [ROBOT_HEIGHT_M] * len(self.robots) + [s.height_m for s in states],
             [2000 + i for i in range(len(self.robots))] + [1000 + s.id for s in states])
         t = self.frame * DT_S
-        obs = []
-        for i, r in enumerate(self.robots):
-            # A robot's own body never blocks its own camera.
-            occ = self.static_occluders.concat(_without_owner(dynamic, 2000 + i))
-            obs.append(self.detector.detect(r.id, self.frame, t, r.pose, r.camera, states, occ,
-                                            self.det_rngs[i]))
-        return obs
+        occ = self.static_occluders.concat(dynamic)
+        points = self.detector.scene_points(states)
+        # A robot's own body never blocks its own camera (exclude_owner).
+        return [self.detector.detect(r.id, self.frame, t, r.pose, r.camera, states, occ,
+                                     self.det_rngs[i], points, exclude_owner=2000 + i)
+                for i, r in enumerate(self.robots)]
 
     def _build_camera_path(self, render: RenderConfig | None,
                            degrade: DegradeConfig | Mapping[str, DegradeConfig] | None,
@@ -314,8 +313,3 @@ def _child(ss: np.random.SeedSequence, index: int) -> np.random.SeedSequence:
 
 def _square(xy: np.ndarray, r: float) -> np.ndarray:
     return np.asarray(xy) + np.array([[-r, -r], [r, -r], [r, r], [-r, r]])
-
-
-def _without_owner(occ: Occluders, owner: int) -> Occluders:
-    keep = occ.owners != owner
-    return Occluders(occ.edges[keep], occ.tops_m[keep], occ.owners[keep])
