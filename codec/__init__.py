@@ -32,7 +32,7 @@ from codec.constants import (
 from codec.decision import DecisionMsg, decode_decision
 from codec.embedding import EmbeddingMsg, decode_embedding
 from codec.errors import REASONS, CodecError, Reason
-from codec.frame import FrameMsg, decode_frame
+from codec.frame import FrameMsg, decode_frame, encode_frame
 from codec.keys import (
     ParsedKey,
     alive_key,
@@ -55,7 +55,7 @@ from codec.keys import (
 )
 from codec.mode import mode_name, parse_mode
 from codec.seen import SeenMsg, decode_seen
-from codec.truth import TruthHuman, TruthMsg, TruthView, decode_truth
+from codec.truth import TruthHuman, TruthMsg, TruthView, decode_truth, encode_truth
 from codec.vote import VoteMsg, decode_vote
 
 __all__ = [
@@ -105,6 +105,8 @@ __all__ = [
     "embedding_key",
     "embedding_sub",
     "encode",
+    "encode_frame",
+    "encode_truth",
     "fleet_sub",
     "frame_key",
     "frame_sub",

@@ -73,6 +73,11 @@ def check_unit(value: object, where: str) -> float:
     return check_float(value, where, 0.0, 1.0)
 
 
+def is_id(value: object) -> bool:
+    """True for a str matching ID_PATTERN (what check_id accepts)."""
+    return isinstance(value, str) and _ID.fullmatch(value) is not None
+
+
 def check_id(value: object, where: str) -> str:
     """A robot id (or fleet name) matching ID_PATTERN."""
     if not isinstance(value, str):

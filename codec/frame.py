@@ -7,13 +7,24 @@ maps the row index of a person detection to its 17 COCO keypoints (x_px, y_px, c
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 
 from codec.base import WireMessage
-from codec.check import F32, I64, check_f32, check_float, check_i64, check_int, check_unit, is_int
+from codec.check import (
+    F32,
+    I64,
+    check_f32,
+    check_float,
+    check_i64,
+    check_int,
+    check_unit,
+    is_id,
+    is_int,
+)
 from codec.constants import (
     BOX_DIMS,
     CAMERA_DIMS,
@@ -21,6 +32,7 @@ from codec.constants import (
     KEYPOINT_DIMS,
     MAX_CLASS_ID,
     MAX_DETECTIONS,
+    MAX_FRAME,
     MAX_HUMAN_ID,
     MAX_KEYPOINT_SETS,
     NO_TRACK,
@@ -42,6 +54,7 @@ from codec.wire import (
     get_int_array,
     get_str,
     open_message,
+    pack,
 )
 
 _KEYS = (
@@ -132,19 +145,98 @@ class FrameMsg(WireMessage):
         return len(self.cls)
 
     def to_wire(self) -> dict[str, Any]:
-        return {
-            **self.header(),
-            "t": self.t,
-            "pose": f32_bin(self.pose),
-            "cam": f32_bin(self.cam),
-            "cls": self.cls.tolist(),
-            "box": f32_bin(self.box),
-            "conf": f32_bin(self.conf),
-            "track": self.track.tolist(),
-            "color": f32_bin(self.color),
-            "kp": [{"det": d, "kp": f32_bin(self.kp[d])} for d in sorted(self.kp)],
-            "vis": self.vis,
-        }
+        return _wire_map(self.v, self.robot, self.frame, self.ts, self.t, self.pose, self.cam,
+                         self.cls.tolist(), self.box, self.conf, self.track.tolist(),
+                         self.color, self.kp, self.vis)
+
+
+def _wire_map(v: int, robot: str, frame: int, ts: float, t: float, pose: F32, cam: F32,
+              cls: list[int], box: F32, conf: F32, track: list[int], color: F32,
+              kp: dict[int, F32], vis: float) -> dict[str, Any]:
+    """The msgpack map of a frame (field order fixed, header first): of a FrameMsg and of
+    ``encode_frame``'s quick path alike."""
+    return {
+        "v": v,
+        "robot": robot,
+        "frame": frame,
+        "ts": ts,
+        "t": t,
+        "pose": f32_bin(pose),
+        "cam": f32_bin(cam),
+        "cls": cls,
+        "box": f32_bin(box),
+        "conf": f32_bin(conf),
+        "track": track,
+        "color": f32_bin(color),
+        "kp": [{"det": d, "kp": f32_bin(kp[d])} for d in sorted(kp)],
+        "vis": vis,
+    }
+
+
+def encode_frame(*, robot: str, frame: int, ts: float, t: float, pose: F32, cam: F32,
+                 cls: I64, box: F32, conf: F32, track: I64, color: F32, kp: dict[int, F32],
+                 vis: float) -> bytes:
+    """``encode(FrameMsg(...))`` of the same fields, byte for byte, for a producer that
+    builds one frame per camera per tick (the sim bridge): fields already of the wire's
+    types (Python int / float, float32 and int64 arrays of the right shapes) pass one
+    vectorised check of the constructor's rules instead of its field-by-field one and
+    encode's second pass. Anything else, or anything the check refuses, goes the full way:
+    a bad frame raises the constructor's CodecError, never reaches the wire."""
+    if _quick_ok(robot, frame, ts, t, pose, cam, cls, box, conf, track, color, kp, vis):
+        return pack(_wire_map(SCHEMA_VERSION, robot, frame, ts, t, pose, cam, cls.tolist(),
+                              box, conf, track.tolist(), color, kp, vis), FrameMsg.KIND)
+    msg = FrameMsg(robot=robot, frame=frame, ts=ts, t=t, pose=pose, cam=cam, cls=cls, box=box,
+                   conf=conf, track=track, color=color, kp=kp, vis=vis)
+    return pack(msg.to_wire(), FrameMsg.KIND)
+
+
+def _f32(a: object, shape: tuple[int, ...]) -> bool:
+    return type(a) is np.ndarray and a.dtype == np.float32 and a.shape == shape
+
+
+def _i64(a: object, m: int) -> bool:
+    return type(a) is np.ndarray and a.dtype == np.int64 and a.shape == (m,)
+
+
+def _quick_ok(robot: object, frame: object, ts: object, t: object, pose: object, cam: object,
+              cls: object, box: object, conf: object, track: object, color: object,
+              kp: object, vis: object) -> bool:
+    """True when the fields satisfy every rule of FrameMsg's constructor and are already of
+    the types it would normalise them to (so the wire map needs no conversion)."""
+    if not is_id(robot):
+        return False
+    if type(frame) is not int or not 0 <= frame <= MAX_FRAME:
+        return False
+    if type(ts) is not float or type(t) is not float or type(vis) is not float:
+        return False
+    if not (0.0 <= ts < math.inf and 0.0 <= t < math.inf and 0.0 <= vis <= 1.0):
+        return False  # (NaN fails the comparisons)
+    if type(cls) is not np.ndarray or cls.dtype != np.int64 or cls.ndim != 1:
+        return False
+    m = len(cls)
+    if m > MAX_DETECTIONS or not (_f32(pose, (POSE_DIMS,)) and _f32(cam, (CAMERA_DIMS,))
+                                  and _f32(box, (m, BOX_DIMS)) and _f32(conf, (m,))
+                                  and _i64(track, m) and _f32(color, (m, COLOR_DIMS))):
+        return False
+    if type(kp) is not dict or len(kp) > MAX_KEYPOINT_SETS:
+        return False
+    for d, k in kp.items():
+        if type(d) is not int or not 0 <= d < m or cls[d] != PERSON_CLASS \
+                or not _f32(k, _KP_SHAPE):
+            return False
+    kps = list(kp.values())
+    if not np.isfinite(np.concatenate([pose, cam, box.ravel(), *(k.ravel() for k in kps)])).all():
+        return False
+    units = np.concatenate([conf, color.ravel(), *(k[:, 2] for k in kps)])
+    if units.size and not (units.min() >= 0.0 and units.max() <= 1.0):
+        return False
+    c = cam.tolist()
+    if not (min(c[0], c[1], c[4], c[5], c[7]) > 0 and c[4].is_integer() and c[5].is_integer()
+            and c[6] >= 0):
+        return False
+    return not m or bool(cls.min() >= 0 and cls.max() <= MAX_CLASS_ID
+                         and track.min() >= NO_TRACK and track.max() <= MAX_HUMAN_ID
+                         and (box[:, 0] <= box[:, 2]).all() and (box[:, 1] <= box[:, 3]).all())
 
 
 def _check_camera(value: object) -> F32:

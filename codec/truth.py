@@ -7,15 +7,18 @@ worker a robot's anonymous detection was.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 
 from codec.base import WireMessage, WireValue
-from codec.check import F32, I64, check_f32, check_i64, check_id, check_int
+from codec.check import F32, I64, check_f32, check_i64, check_id, check_int, is_id
 from codec.constants import (
     MAX_DETECTIONS,
+    MAX_FRAME,
     MAX_FUTURE,
     MAX_HUMAN_ID,
     MAX_ROBOTS,
@@ -38,6 +41,7 @@ from codec.wire import (
     get_int_array,
     get_str,
     open_message,
+    pack,
 )
 
 _KEYS = ("v", "robot", "frame", "ts", "humans", "views")
@@ -66,12 +70,7 @@ class TruthHuman(WireValue):
         self._set("future", future)
 
     def to_wire(self) -> dict[str, Any]:
-        return {
-            "human": self.human,
-            "pos": f32_bin(self.pos),
-            "label": self.label,
-            "future": self.future.tolist(),
-        }
+        return _human_map(self.human, self.pos, self.label, self.future.tolist())
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -95,7 +94,7 @@ class TruthView(WireValue):
         self._set("human", check_i64(self.human, f"{w}.human", 0, MAX_HUMAN_ID, length=len(det)))
 
     def to_wire(self) -> dict[str, Any]:
-        return {"robot": self.robot, "det": self.det.tolist(), "human": self.human.tolist()}
+        return _view_map(self.robot, self.det.tolist(), self.human.tolist())
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -144,8 +143,94 @@ class TruthMsg(WireMessage):
         return {h.human: h for h in self.humans}
 
     def to_wire(self) -> dict[str, Any]:
-        return {**self.header(), "humans": [h.to_wire() for h in self.humans],
-                "views": [v.to_wire() for v in self.views]}
+        return _truth_map(self.v, self.frame, self.ts, [h.to_wire() for h in self.humans],
+                          [v.to_wire() for v in self.views], self.robot)
+
+
+# The wire maps (field order fixed), of the message classes and encode_truth's quick path.
+def _human_map(human: int, pos: F32, label: int, future: list[int]) -> dict[str, Any]:
+    return {"human": human, "pos": f32_bin(pos), "label": label, "future": future}
+
+
+def _view_map(robot: str, det: list[int], human: list[int]) -> dict[str, Any]:
+    return {"robot": robot, "det": det, "human": human}
+
+
+def _truth_map(v: int, frame: int, ts: float, humans: list[dict[str, Any]],
+               views: list[dict[str, Any]], robot: str = TRUTH_ROBOT) -> dict[str, Any]:
+    return {"v": v, "robot": robot, "frame": frame, "ts": ts, "humans": humans,
+            "views": views}
+
+
+# encode_truth's fields: (human id, pos (2,) float32, label, future (F,) int64) per human,
+# (robot, det (K,) int64, human (K,) int64) per view.
+HumanFields = tuple[int, F32, int, I64]
+ViewFields = tuple[str, I64, I64]
+
+
+def encode_truth(*, frame: int, ts: float, humans: Sequence[HumanFields],
+                 views: Sequence[ViewFields]) -> bytes:
+    """``encode(TruthMsg(...))`` of the same fields, byte for byte, for the simulator that
+    sends one per tick: fields already of the wire's types pass one quick check of the
+    constructors' rules; anything else, or anything the check refuses, goes the full way
+    (a bad truth raises the constructor's CodecError)."""
+    if _quick_ok(frame, ts, humans, views):
+        return pack(_truth_map(SCHEMA_VERSION, frame, ts,
+                               [_human_map(h, p, lab, f.tolist()) for h, p, lab, f in humans],
+                               [_view_map(r, d.tolist(), h.tolist()) for r, d, h in views]),
+                    TruthMsg.KIND)
+    msg = TruthMsg(frame=frame, ts=ts,
+                   humans=tuple(TruthHuman(human=h, pos=p, label=lab, future=f)
+                                for h, p, lab, f in humans),
+                   views=tuple(TruthView(robot=r, det=d, human=h) for r, d, h in views))
+    return pack(msg.to_wire(), TruthMsg.KIND)
+
+
+def _ints(a: object, lo: int, hi: int, max_len: int) -> bool:
+    """A 1-d int64 array of at most max_len values in [lo, hi]."""
+    return (type(a) is np.ndarray and a.dtype == np.int64 and a.ndim == 1
+            and len(a) <= max_len and (not a.size or bool(a.min() >= lo and a.max() <= hi)))
+
+
+def _quick_ok(frame: object, ts: object, humans: object, views: object) -> bool:
+    """True when the fields satisfy every rule of the truth constructors and are already of
+    the types they would normalise them to."""
+    if type(frame) is not int or not 0 <= frame <= MAX_FRAME:
+        return False
+    if type(ts) is not float or not 0.0 <= ts < math.inf:
+        return False
+    if not isinstance(humans, list | tuple) or len(humans) > MAX_TRUTH_HUMANS:
+        return False
+    if not isinstance(views, list | tuple) or len(views) > MAX_ROBOTS:
+        return False
+    ids = set()
+    for item in humans:
+        if type(item) is not tuple or len(item) != 4:
+            return False
+        h, pos, label, future = item
+        if type(h) is not int or not 0 <= h <= MAX_HUMAN_ID or h in ids:
+            return False
+        ids.add(h)
+        if type(pos) is not np.ndarray or pos.dtype != np.float32 or pos.shape != (POS_DIMS,) \
+                or not np.isfinite(pos).all():
+            return False
+        if type(label) is not int or not 0 <= label < NUM_ACTIONS \
+                or not _ints(future, 0, NUM_ACTIONS - 1, MAX_FUTURE):
+            return False
+    robots = set()
+    for item in views:
+        if type(item) is not tuple or len(item) != 3:
+            return False
+        robot, det, human = item
+        if not is_id(robot) or robot in robots:
+            return False
+        robots.add(robot)
+        if not _ints(det, 0, MAX_DETECTIONS - 1, MAX_DETECTIONS) \
+                or not _ints(human, 0, MAX_HUMAN_ID, MAX_DETECTIONS) or len(human) != len(det):
+            return False
+        if det.size > 1 and not bool((det[1:] > det[:-1]).all()):
+            return False
+    return True
 
 
 def _check_views(views: object) -> tuple[TruthView, ...]:

@@ -33,10 +33,12 @@ from codec import (
     TruthMsg,
     TruthView,
     alive_sub,
-    encode,
+    encode_frame,
+    encode_truth,
     frame_key,
     truth_key,
 )
+from codec.truth import HumanFields, ViewFields
 from swarm.observation import FrameObservation
 
 log = logging.getLogger("sim_bridge")
@@ -50,21 +52,33 @@ def frame_msg(obs: FrameObservation, ts: float | None = None) -> FrameMsg:
     Keypoints travel keyed by the row of their person detection: the observation keys them
     by that row's track id, which the row's ``tracks`` entry names.
     """
-    return FrameMsg(
-        robot=obs.robot,
-        frame=int(obs.frame),
-        ts=time.time() if ts is None else float(ts),
-        t=float(obs.t_s),
-        pose=np.asarray(obs.pose, dtype=np.float32),
-        cam=obs.camera.as_array(),
-        cls=np.asarray(obs.classes, dtype=np.int64),
-        box=np.asarray(obs.boxes_px, dtype=np.float32).reshape(-1, 4),
-        conf=np.clip(np.asarray(obs.confs, dtype=np.float32), 0.0, 1.0),
-        track=np.asarray(obs.tracks, dtype=np.int64),
-        color=np.clip(np.asarray(obs.colors, dtype=np.float32).reshape(-1, 3), 0.0, 1.0),
-        kp=keypoints_by_row(obs),
-        vis=float(np.clip(obs.visibility, 0.0, 1.0)),
-    )
+    return FrameMsg(**frame_fields(obs, ts))
+
+
+def frame_payload(obs: FrameObservation, ts: float | None = None) -> bytes:
+    """``encode(frame_msg(obs, ts))``, the same bytes, at a fraction of the cost: the bridge
+    publishes one per robot per tick (codec.encode_frame's quick check instead of the
+    constructor's and encode's)."""
+    return encode_frame(**frame_fields(obs, ts))
+
+
+def frame_fields(obs: FrameObservation, ts: float | None = None) -> dict[str, Any]:
+    """FrameMsg's fields of one observation, of the wire's types."""
+    return {
+        "robot": obs.robot,
+        "frame": int(obs.frame),
+        "ts": time.time() if ts is None else float(ts),
+        "t": float(obs.t_s),
+        "pose": np.asarray(obs.pose, dtype=np.float32),
+        "cam": obs.camera.as_array(),
+        "cls": np.asarray(obs.classes, dtype=np.int64),
+        "box": np.asarray(obs.boxes_px, dtype=np.float32).reshape(-1, 4),
+        "conf": np.clip(np.asarray(obs.confs, dtype=np.float32), 0.0, 1.0),
+        "track": np.asarray(obs.tracks, dtype=np.int64),
+        "color": np.clip(np.asarray(obs.colors, dtype=np.float32).reshape(-1, 3), 0.0, 1.0),
+        "kp": keypoints_by_row(obs),
+        "vis": float(np.clip(obs.visibility, 0.0, 1.0)),
+    }
 
 
 def keypoints_by_row(obs: FrameObservation) -> dict[int, np.ndarray]:
@@ -84,29 +98,36 @@ def keypoints_by_row(obs: FrameObservation) -> dict[int, np.ndarray]:
 
 def truth_views(robots: list[str], det_truth: list[np.ndarray]) -> tuple[TruthView, ...]:
     """Per robot, the true worker of each person detection row (``WorldFrame.det_truth``)."""
+    return tuple(TruthView(robot=r, det=d, human=h) for r, d, h in view_fields(robots, det_truth))
+
+
+def view_fields(robots: list[str], det_truth: list[np.ndarray]) -> list[ViewFields]:
+    """``truth_views``'s fields (robot, rows, true workers), of the wire's types."""
     views = []
     for robot, truth in zip(robots, det_truth, strict=True):
         rows = np.flatnonzero(np.asarray(truth) >= 0)
-        views.append(TruthView(robot=robot, det=rows.astype(np.int64),
-                               human=np.asarray(truth, dtype=np.int64)[rows]))
-    return tuple(views)
+        views.append((robot, rows.astype(np.int64), np.asarray(truth, dtype=np.int64)[rows]))
+    return views
+
+
+def human_fields(humans: list, future: dict[int, list[int]] | None = None
+                 ) -> list[HumanFields]:
+    """Each HumanState's truth fields (id, pos, label, future labels), of the wire's types."""
+    future = future or {}
+    return [(int(h.id), np.asarray(h.xy, dtype=np.float32)[:2], int(h.label),
+             np.asarray(future.get(int(h.id), []), dtype=np.int64)) for h in humans]
 
 
 def truth_msg(frame: int, humans: list, future: dict[int, list[int]] | None = None,
               ts: float | None = None, views: tuple[TruthView, ...] = ()) -> TruthMsg:
     """Ground truth of one frame from the world's HumanState list (and the per-robot views
     of ``truth_views``)."""
-    future = future or {}
-    return TruthMsg(
-        frame=int(frame),
-        ts=time.time() if ts is None else float(ts),
-        humans=tuple(
-            TruthHuman(human=int(h.id), pos=np.asarray(h.xy, dtype=np.float32)[:2],
-                       label=int(h.label),
-                       future=np.asarray(future.get(int(h.id), []), dtype=np.int64))
-            for h in humans),
-        views=tuple(views),
-    )
+    return TruthMsg(frame=int(frame), ts=time.time() if ts is None else float(ts),
+                    humans=_truth_humans(human_fields(humans, future)), views=tuple(views))
+
+
+def _truth_humans(humans: list[HumanFields]) -> tuple[TruthHuman, ...]:
+    return tuple(TruthHuman(human=h, pos=p, label=lab, future=f) for h, p, lab, f in humans)
 
 
 @dataclass
@@ -311,14 +332,18 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
             for obs in wf.observations:
                 ros2.publish(obs, k)
         else:
-            msgs = [frame_msg(obs, ts=0.0) for obs in wf.observations]
-            for m in msgs:
-                put_with_source(pubs[m.robot], encode(m, ts=time.time()), k)
-        views = truth_views([o.robot for o in wf.observations], wf.det_truth)
-        tm = truth_msg(wf.frame, wf.humans, future, views=views)
-        truth_pub.put(encode(tm))
+            fields = [frame_fields(obs, ts=0.0) for obs in wf.observations]
+            for f in fields:
+                f["ts"] = time.time()
+                put_with_source(pubs[f["robot"]], encode_frame(**f), k)
+        views = view_fields([o.robot for o in wf.observations], wf.det_truth)
+        humans = human_fields(wf.humans, future)
+        ts = time.time()
+        truth_pub.put(encode_truth(frame=int(wf.frame), ts=ts, humans=humans, views=views))
         if on_truth is not None:
-            on_truth(tm)
+            on_truth(TruthMsg(frame=int(wf.frame), ts=ts, humans=_truth_humans(humans),
+                              views=tuple(TruthView(robot=r, det=d, human=h)
+                                          for r, d, h in views)))
         published += 1
         if saver is not None:
             saver.offer(wf)
