@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim_bridge import scalar
 from sim_bridge.catalog import DETECTABILITY, OBJECT_COLORS
 from sim_bridge.humans import HumanState
 from sim_bridge.layout import PlacedObject
@@ -149,7 +150,8 @@ class GeometricDetector:
         for i, box, p in zip(cand[ok], boxes[ok], p_all[ok], strict=True):
             if rng.random() >= p:
                 continue
-            conf = _clip(0.35 + 0.6 * p * self.cfg.quality + rng.normal(0.0, 0.05), 0.05, 0.99)
+            conf = scalar.clip(0.35 + 0.6 * p * self.cfg.quality + rng.normal(0.0, 0.05),
+                               0.05, 0.99)
             rows.add(self.obj_cls[i], self._jitter(box, cam, rng), conf, -1,
                      np.clip(self.obj_colors[i] + rng.normal(0, 0.04, 3), 0, 1))
 
@@ -176,8 +178,8 @@ class GeometricDetector:
             if rng.random() >= p:
                 continue
             seen_humans += 1
-            conf = float(np.clip(0.4 + 0.58 * p * self.cfg.quality + rng.normal(0.0, 0.04),
-                                 0.05, 0.99))
+            conf = scalar.clip(0.4 + 0.58 * p * self.cfg.quality + rng.normal(0.0, 0.04),
+                               0.05, 0.99)
             jbox = self._jitter(box, cam, rng)
             rows.add(int(ObjectClass.HUMAN), jbox, conf, h.id,
                      np.clip(np.asarray(h.color) + rng.normal(0, 0.05, 3), 0, 1))
@@ -211,8 +213,8 @@ class GeometricDetector:
         w, h = box[2] - box[0], box[3] - box[1]
         s = self.cfg.box_jitter / self.cfg.quality
         j = (box + rng.normal(0.0, 1.0, 4) * np.array([w, h, w, h]) * s).tolist()
-        x1, x2 = sorted(_clip(v, 0, cam.width_px - 1) for v in (j[0], j[2]))
-        y1, y2 = sorted(_clip(v, 0, cam.height_px - 1) for v in (j[1], j[3]))
+        x1, x2 = sorted(scalar.clip(v, 0, cam.width_px - 1) for v in (j[0], j[2]))
+        y1, y2 = sorted(scalar.clip(v, 0, cam.height_px - 1) for v in (j[1], j[3]))
         return np.array([x1, y1, max(x2, x1 + 1.0), max(y2, y1 + 1.0)])
 
     def _keypoints(self, h: HumanState, pose: np.ndarray, cam: CameraModel, uv: np.ndarray,
@@ -227,13 +229,13 @@ class GeometricDetector:
         left = np.array([-np.sin(h.body_yaw), np.cos(h.body_yaw)])
         side = float(left @ to_cam)
         conf = np.where(visible, 0.88, 0.18) + rng.normal(0.0, 0.05, NUM_KEYPOINTS)
-        conf[0:3] -= np.clip(-facing, 0.0, 1.0) * 0.6
-        conf[[1, 3, 5, 7, 9, 11, 13, 15]] -= np.clip(-side, 0.0, 1.0) * 0.35
-        conf[[2, 4, 6, 8, 10, 12, 14, 16]] -= np.clip(side, 0.0, 1.0) * 0.35
+        conf[0:3] -= scalar.clip(-facing, 0.0, 1.0) * 0.6
+        conf[_LEFT_KP] -= scalar.clip(-side, 0.0, 1.0) * 0.35
+        conf[_RIGHT_KP] -= scalar.clip(side, 0.0, 1.0) * 0.35
         conf = np.clip(conf * (0.6 + 0.4 * q), 0.01, 0.99)
         xy[:, 0] = np.clip(xy[:, 0], 0, cam.width_px - 1)
         xy[:, 1] = np.clip(xy[:, 1], 0, cam.height_px - 1)
-        return np.c_[xy, conf].astype(np.float32)
+        return np.column_stack((xy, conf)).astype(np.float32)
 
 
 def visibility_ratio(classes: list[int] | np.ndarray, humans_seen: int, humans_in_scene: int
@@ -273,8 +275,8 @@ def _box_from_uv(uv: np.ndarray, cam: CameraModel) -> np.ndarray | None:
         return None
     x1, y1 = np.nanmin(uv, axis=0).tolist()
     x2, y2 = np.nanmax(uv, axis=0).tolist()
-    x1, x2 = _clip(x1, 0, cam.width_px - 1), _clip(x2, 0, cam.width_px - 1)
-    y1, y2 = _clip(y1, 0, cam.height_px - 1), _clip(y2, 0, cam.height_px - 1)
+    x1, x2 = scalar.clip(x1, 0, cam.width_px - 1), scalar.clip(x2, 0, cam.width_px - 1)
+    y1, y2 = scalar.clip(y1, 0, cam.height_px - 1), scalar.clip(y2, 0, cam.height_px - 1)
     if x2 - x1 < 2 or y2 - y1 < 2:
         return None
     return np.array([x1, y1, x2, y2], dtype=np.float64)
@@ -295,12 +297,10 @@ def _boxes_from_corners(corners: np.ndarray, pose: np.ndarray, cam: CameraModel
     return np.concatenate([lo, hi], axis=1), ok
 
 
-def _clip(x: float, lo: float, hi: float) -> float:
-    """np.clip of one number without NumPy's per-call overhead."""
-    return float(min(max(x, lo), hi))
-
-
 _BODY_POINTS = NUM_KEYPOINTS + 4
+# COCO keypoints of the left and of the right side of the body.
+_LEFT_KP = np.array([1, 3, 5, 7, 9, 11, 13, 15])
+_RIGHT_KP = np.array([2, 4, 6, 8, 10, 12, 14, 16])
 
 
 def _human_points(h: HumanState) -> np.ndarray:

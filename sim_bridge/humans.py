@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim_bridge import scalar
 from sim_bridge.catalog import CLOTHING_COLORS
 from sim_bridge.layout import Layout
 from sim_bridge.planner import OccupancyGrid, point_at, polyline_length
@@ -312,4 +313,4 @@ def _wrap(a: float) -> float:
 
 
 def _clip_angle(a: float, limit: float) -> float:
-    return float(np.clip(a, -limit, limit))
+    return scalar.clip(a, -limit, limit)

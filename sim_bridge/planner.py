@@ -13,6 +13,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from sim_bridge import scalar
+
 _STEPS = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0),
           (-1, -1, 2 ** 0.5), (-1, 1, 2 ** 0.5), (1, -1, 2 ** 0.5), (1, 1, 2 ** 0.5)]
 
@@ -38,8 +40,8 @@ class OccupancyGrid:
         self.blocked = (blocked | margin).reshape(self.nx, self.ny)
 
     def cell(self, xy: Sequence[float]) -> tuple[int, int]:
-        ix = int(np.clip(xy[0] / self.cell_m, 0, self.nx - 1))
-        iy = int(np.clip(xy[1] / self.cell_m, 0, self.ny - 1))
+        ix = int(scalar.clip(xy[0] / self.cell_m, 0, self.nx - 1))
+        iy = int(scalar.clip(xy[1] / self.cell_m, 0, self.ny - 1))
         return ix, iy
 
     def center(self, c: tuple[int, int]) -> np.ndarray:
@@ -154,8 +156,8 @@ def polyline_length(path: np.ndarray) -> np.ndarray:
 
 def point_at(path: np.ndarray, cum: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
     """Point and unit tangent at arc length s along the polyline."""
-    s = float(np.clip(s, 0.0, cum[-1]))
-    i = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(path) - 2))
+    s = scalar.clip(s, 0.0, cum[-1])
+    i = min(max(int(np.searchsorted(cum, s, side="right")) - 1, 0), len(path) - 2)
     seg = path[i + 1] - path[i]
     L = float(np.linalg.norm(seg))
     tangent = seg / L if L > 1e-9 else np.array([1.0, 0.0])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sim_bridge import scalar
 from sim_bridge.layout import Layout, RobotPlacement
 from sim_bridge.planner import OccupancyGrid, point_at, polyline_length
 from swarm.observation import CameraModel
@@ -66,9 +67,9 @@ class Robot:
             # Pan-tilt head: keep the worker it is tracking in view, within reach of the mount.
             v = self.target_xy - p
             off = _wrap(float(np.arctan2(v[1], v[0])) - desired)
-            desired = desired + float(np.clip(off, -PAN_LIMIT_RAD, PAN_LIMIT_RAD))
-        turn = float(np.clip(_wrap(desired - self.yaw), -PAN_RATE_RAD_S * DT_S,
-                             PAN_RATE_RAD_S * DT_S))
+            desired = desired + scalar.clip(off, -PAN_LIMIT_RAD, PAN_LIMIT_RAD)
+        turn = scalar.clip(_wrap(desired - self.yaw), -PAN_RATE_RAD_S * DT_S,
+                           PAN_RATE_RAD_S * DT_S)
         self.yaw = _wrap(self.yaw + turn)
 
     def track(self, target_xy: np.ndarray | None) -> None:
