@@ -21,6 +21,10 @@ from sim_bridge.occlusion import Occluders, line_of_sight
 from swarm.classes import NUM_KEYPOINTS, STATION_CLASSES, ObjectClass
 from swarm.observation import CameraModel, FrameObservation
 
+# One camera of a frame for GeometricDetector.detect_frame: robot id, true pose (3,), camera
+# model, the camera's detection rng, the owner id of the occluders that block nothing for it.
+Camera = tuple[str, np.ndarray, CameraModel, np.random.Generator, int | None]
+
 
 @dataclass(frozen=True)
 class DetectorConfig:
@@ -91,100 +95,134 @@ class GeometricDetector:
 
     def scene_points(self, humans: list[HumanState]) -> np.ndarray:
         """(O * S + 21 * H, 3): the objects' sample points, then every worker's body points
-        (``_human_points``). The same for every camera of a frame: the world makes it once
-        per frame and hands it to each ``detect``."""
+        (``_human_points``): the same for every camera of a frame, made once per frame."""
         return np.vstack([self.obj_points.reshape(-1, 3), *(_human_points(h) for h in humans)])
 
     # owner ids: objects 0..O-1, then humans 1000 + id, robots 2000 + index, obstacles -1.
     def detect(self, robot: str, frame: int, t_s: float, pose: np.ndarray, cam: CameraModel,
                humans: list[HumanState], occ: Occluders,
-               rng: np.random.Generator, points: np.ndarray | None = None,
-               exclude_owner: int | None = None) -> FrameObservation:
-        """One frame's detections: the objects, then the humans, then perhaps a false
-        positive, in that order (the order of the draws from ``rng``).
+               rng: np.random.Generator, exclude_owner: int | None = None) -> FrameObservation:
+        """One camera's detections of one frame (``detect_frame`` of that camera alone)."""
+        return self.detect_frame([(robot, pose, cam, rng, exclude_owner)], frame, t_s, humans,
+                                 occ)[0]
 
-        ``points``: ``scene_points(humans)`` if the caller has it; ``exclude_owner``: the
-        occluders of that owner (the camera's own robot) block nothing."""
-        eye = np.array([pose[0], pose[1], cam.mount_height_m])
-        rows = _Rows()
-        if points is None:
-            points = self.scene_points(humans)
-        # Projection and line of sight of every point at once (no draws from rng there).
-        uv, depth = project(points, pose, cam)
+    def detect_frame(self, cameras: list[Camera], frame: int, t_s: float,
+                     humans: list[HumanState], occ: Occluders) -> list[FrameObservation]:
+        """Every camera's detections of one frame, camera by camera: the objects, then the
+        humans, then perhaps a false positive, in that order (the order of the draws from
+        the camera's ``rng``). ``cameras``: (robot, pose, camera model, rng, owner id of the
+        occluders that block nothing for it: its own robot's, or None).
+
+        The geometry (projection, boxes, detection probabilities) is worked out for all the
+        cameras that share a camera model at once: the same arithmetic on each element as
+        camera by camera, with one NumPy call per step instead of one per camera."""
+        models = {c[2] for c in cameras}
+        if len(models) > 1:
+            return [self.detect_frame([c], frame, t_s, humans, occ)[0] for c in cameras]
+        cam = cameras[0][2]
+        poses = np.array([c[1] for c in cameras], dtype=np.float64).reshape(-1, 3)
+        points = self.scene_points(humans)
+        owners = np.concatenate([self.obj_owners,
+                                 np.repeat(np.array([1000 + h.id for h in humans], np.int64),
+                                           _BODY_POINTS)])
+        uv, depth = project(points, poses, cam)                        # (R, N, 2), (R, N)
         in_view = _in_view(uv, depth, cam)
-        los = np.zeros(len(points), dtype=bool)
-        if in_view.any():
-            owners = np.concatenate([self.obj_owners,
-                                     np.repeat(np.array([1000 + h.id for h in humans], np.int64),
-                                               _BODY_POINTS)])
-            los[in_view] = line_of_sight(eye, points[in_view], owners[in_view], occ,
-                                         exclude_owner)
+        los = np.zeros(in_view.shape, dtype=bool)
+        for r, (_, pose, _, _, exclude) in enumerate(cameras):
+            if in_view[r].any():
+                eye = np.array([pose[0], pose[1], cam.mount_height_m])
+                los[r, in_view[r]] = line_of_sight(eye, points[in_view[r]], owners[in_view[r]],
+                                                   occ, exclude)
+        seen = in_view & los
         n = self.obj_points.shape[0] * self.obj_points.shape[1]
-        self._detect_objects(rows, pose, cam, uv[:n], depth[:n], in_view[:n] & los[:n], rng)
-        seen_humans = self._detect_humans(rows, pose, cam, humans, uv[n:], depth[n:],
-                                          in_view[n:], los[n:], rng)
-        self._false_positive(rows, cam, rng)
-        visibility = visibility_ratio(rows.cls, seen_humans, self.num_humans)
-        m = len(rows.cls)
-        return FrameObservation(
-            robot=robot, frame=frame, t_s=t_s, pose=pose.astype(np.float64), camera=cam,
-            classes=np.asarray(rows.cls, dtype=np.int64).reshape(m),
-            boxes_px=np.asarray(rows.box, dtype=np.float32).reshape(m, 4),
-            confs=np.asarray(rows.conf, dtype=np.float32).reshape(m),
-            tracks=np.asarray(rows.track, dtype=np.int64).reshape(m),
-            colors=np.asarray(rows.color, dtype=np.float32).reshape(m, 3),
-            keypoints=rows.kps, visibility=float(visibility))
+        objects = self._object_odds(poses, cam, depth[:, :n], seen[:, :n])
+        people = self._human_odds(poses, cam, humans, uv[:, n:], depth[:, n:], seen[:, n:])
+        out = []
+        for r, (robot, pose, _, rng, _) in enumerate(cameras):
+            rows = _Rows()
+            self._detect_objects(rows, cam, *(a[r] for a in objects), rng)
+            seen_humans = self._detect_humans(rows, pose, cam, humans, uv[r, n:],
+                                              seen[r, n:], *(a[r] for a in people), rng)
+            self._false_positive(rows, cam, rng)
+            visibility = visibility_ratio(rows.cls, seen_humans, self.num_humans)
+            m = len(rows.cls)
+            out.append(FrameObservation(
+                robot=robot, frame=frame, t_s=t_s, pose=np.asarray(pose).astype(np.float64),
+                camera=cam, classes=np.asarray(rows.cls, dtype=np.int64).reshape(m),
+                boxes_px=np.asarray(rows.box, dtype=np.float32).reshape(m, 4),
+                confs=np.asarray(rows.conf, dtype=np.float32).reshape(m),
+                tracks=np.asarray(rows.track, dtype=np.int64).reshape(m),
+                colors=np.asarray(rows.color, dtype=np.float32).reshape(m, 3),
+                keypoints=rows.kps, visibility=float(visibility)))
+        return out
 
-    def _detect_objects(self, rows: _Rows, pose: np.ndarray, cam: CameraModel,
-                        uv: np.ndarray, depth: np.ndarray, seen: np.ndarray,
-                        rng: np.random.Generator) -> None:
-        """The static objects seen enough (visible share, range, box size) and drawn, from
-        their sample points' projection and whether each is in view and in sight."""
-        n_obj, n_pts, _ = self.obj_points.shape
-        vis_frac = seen.reshape(n_obj, n_pts).mean(axis=1)
-        centre_depth = depth.reshape(n_obj, n_pts)[:, n_pts - 2]
-        cand = np.flatnonzero(vis_frac >= self.cfg.min_visible)
-        boxes, ok = _boxes_from_corners(self.obj_corners[cand], pose, cam)
-        p_all = self.obj_base_p[cand] * self._p_seen(vis_frac[cand], centre_depth[cand],
-                                                          boxes, self.cfg.half_range_m)
-        for i, box, p in zip(cand[ok], boxes[ok], p_all[ok], strict=True):
+    def _object_odds(self, poses: np.ndarray, cam: CameraModel, depth: np.ndarray,
+                     seen: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per camera and object: whether it may be detected (seen enough, boxed), its box and
+        its detection probability, from its sample points' depth and whether each is in view
+        and in sight ((R, O) bool, (R, O, 4), (R, O))."""
+        r, (n_obj, n_pts, _) = len(poses), self.obj_points.shape
+        vis_frac = seen.reshape(r, n_obj, n_pts).mean(axis=2)
+        centre_depth = depth.reshape(r, n_obj, n_pts)[:, :, n_pts - 2]
+        boxes, ok = _boxes_from_corners(self.obj_corners, poses, cam)
+        p = self.obj_base_p * self._p_seen(vis_frac, centre_depth, boxes, self.cfg.half_range_m)
+        return (vis_frac >= self.cfg.min_visible) & ok, boxes, p
+
+    def _detect_objects(self, rows: _Rows, cam: CameraModel, may: np.ndarray, boxes: np.ndarray,
+                        p_all: np.ndarray, rng: np.random.Generator) -> None:
+        """The static objects that may be detected (``_object_odds``), drawn."""
+        for i in np.flatnonzero(may):
+            p = p_all[i]
             if rng.random() >= p:
                 continue
             conf = scalar.clip(0.35 + 0.6 * p * self.cfg.quality + rng.normal(0.0, 0.05),
                                0.05, 0.99)
-            rows.add(self.obj_cls[i], self._jitter(box, cam, rng), conf, -1,
+            rows.add(self.obj_cls[i], self._jitter(boxes[i], cam, rng), conf, -1,
                      np.clip(self.obj_colors[i] + rng.normal(0, 0.04, 3), 0, 1))
 
+    def _human_odds(self, poses: np.ndarray, cam: CameraModel, humans: list[HumanState],
+                    uv: np.ndarray, depth: np.ndarray, seen: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per camera and worker: whether they may be detected (seen enough, boxed), their
+        box and detection probability ((R, H) bool, (R, H, 4), (R, H)), from their body
+        points' (``_BODY_POINTS`` each, worker after worker) projection, depth and whether
+        each is in view and in sight."""
+        r, k = len(poses), len(humans)
+        vis_frac = seen.reshape(r, k, _BODY_POINTS).mean(axis=2)
+        front = depth.reshape(r, k, _BODY_POINTS) > 0.3
+        uvb = uv.reshape(r, k, _BODY_POINTS, 2)
+        # _box_from_uv of each camera's view of each worker at once.
+        limit = np.array([cam.width_px - 1, cam.height_px - 1], dtype=np.float64)
+        lo = np.clip(np.where(front[..., None], uvb, np.inf).min(axis=2), 0, limit)
+        hi = np.clip(np.where(front[..., None], uvb, -np.inf).max(axis=2), 0, limit)
+        boxed = front.any(axis=2) & (hi[..., 0] - lo[..., 0] >= 2) & (hi[..., 1] - lo[..., 1] >= 2)
+        boxes = np.concatenate([lo, hi], axis=-1)
+        xy = np.array([h.xy for h in humans], dtype=np.float64).reshape(k, 2)
+        dist = np.hypot(xy[:, 0] - poses[:, 0, None], xy[:, 1] - poses[:, 1, None])
+        # People are the class a detector is best at, even half hidden.
+        p = 0.99 * self._p_seen(vis_frac, dist, boxes, self.cfg.human_half_range_m, 0.35)
+        return (vis_frac >= self.cfg.min_visible) & boxed, boxes, p
+
     def _detect_humans(self, rows: _Rows, pose: np.ndarray, cam: CameraModel,
-                       humans: list[HumanState], uv: np.ndarray, depth: np.ndarray,
-                       in_view: np.ndarray, los: np.ndarray, rng: np.random.Generator) -> int:
-        """The workers seen and drawn, with their keypoints; returns how many. ``uv`` ..
-        ``los``: their body points' (``_BODY_POINTS`` each, worker after worker) projection,
+                       humans: list[HumanState], uv: np.ndarray, seen: np.ndarray,
+                       may: np.ndarray, boxes: np.ndarray, p_all: np.ndarray,
+                       rng: np.random.Generator) -> int:
+        """The workers that may be detected (``_human_odds``) drawn, with their keypoints;
+        returns how many. ``uv``, ``seen``: their body points' pixels and whether each is
         in view and in sight."""
         seen_humans = 0
-        for k, h in enumerate(humans):
-            part = slice(k * _BODY_POINTS, (k + 1) * _BODY_POINTS)
-            uvb, db, inv, losb = uv[part], depth[part], in_view[part], los[part]
-            vf = float((inv & losb).mean())
-            if vf < self.cfg.min_visible:
-                continue
-            box = _box_from_uv(uvb[db > 0.3], cam)
-            if box is None:
-                continue
-            dist = float(np.hypot(h.xy[0] - pose[0], h.xy[1] - pose[1]))
-            # People are the class a detector is best at, even half hidden.
-            p = 0.99 * float(self._p_seen(np.array([vf]), np.array([dist]), box[None],
-                                          self.cfg.human_half_range_m, 0.35)[0])
+        for k in np.flatnonzero(may):
+            h, p = humans[k], float(p_all[k])
             if rng.random() >= p:
                 continue
             seen_humans += 1
             conf = scalar.clip(0.4 + 0.58 * p * self.cfg.quality + rng.normal(0.0, 0.04),
                                0.05, 0.99)
-            jbox = self._jitter(box, cam, rng)
+            jbox = self._jitter(boxes[k], cam, rng)
             rows.add(int(ObjectClass.HUMAN), jbox, conf, h.id,
                      np.clip(np.asarray(h.color) + rng.normal(0, 0.05, 3), 0, 1))
-            rows.kps[h.id] = self._keypoints(h, pose, cam, uvb[:NUM_KEYPOINTS],
-                                             (inv & losb)[:NUM_KEYPOINTS], jbox, rng)
+            body = slice(k * _BODY_POINTS, k * _BODY_POINTS + NUM_KEYPOINTS)
+            rows.kps[h.id] = self._keypoints(h, pose, cam, uv[body], seen[body], jbox, rng)
         return seen_humans
 
     def _false_positive(self, rows: _Rows, cam: CameraModel, rng: np.random.Generator) -> None:
@@ -200,12 +238,13 @@ class GeometricDetector:
 
     def _p_seen(self, vis_frac: np.ndarray, dist_m: np.ndarray, boxes: np.ndarray,
                      half_range_m: float, full_visible: float = 0.55) -> np.ndarray:
-        """Detection probability of K things: (K,) visible shares, ranges, (K, 4) boxes."""
+        """Detection probability of K things: (K,) visible shares, ranges, (K, 4) boxes (or
+        any leading shape instead of K)."""
         q = self.cfg.quality
         p_vis = np.clip((vis_frac - self.cfg.min_visible) /
                         (full_visible - self.cfg.min_visible), 0.0, 1.0)
         p_dist = 1.0 / (1.0 + np.exp((dist_m - half_range_m) / 1.5))
-        size = np.minimum(boxes[:, 3] - boxes[:, 1], boxes[:, 2] - boxes[:, 0])
+        size = np.minimum(boxes[..., 3] - boxes[..., 1], boxes[..., 2] - boxes[..., 0])
         p_size = np.clip((size - 4.0) / 10.0, 0.0, 1.0)
         return p_vis * p_dist * p_size * q ** 1.5
 
@@ -250,10 +289,17 @@ def visibility_ratio(classes: list[int] | np.ndarray, humans_seen: int, humans_i
 
 def project(points: np.ndarray, pose: np.ndarray, cam: CameraModel
             ) -> tuple[np.ndarray, np.ndarray]:
-    """Pinhole projection of world points (P, 3): pixels (P, 2) and depth along the axis (P,)."""
-    c, s = np.cos(pose[2]), np.sin(pose[2])
-    dx = points[:, 0] - pose[0]
-    dy = points[:, 1] - pose[1]
+    """Pinhole projection of world points (P, 3): pixels (P, 2) and depth along the axis (P,);
+    from R poses (R, 3) at once: (R, P, 2) and (R, P)."""
+    poses = np.asarray(pose)
+    if poses.ndim == 1:
+        uv, depth = project(points, poses[None], cam)
+        return uv[0], depth[0]
+    # The sines of each pose on its own, as a single camera's projection takes them.
+    c = np.array([np.cos(p[2]) for p in poses])[:, None]
+    s = np.array([np.sin(p[2]) for p in poses])[:, None]
+    dx = points[:, 0] - poses[:, 0, None]
+    dy = points[:, 1] - poses[:, 1, None]
     depth = dx * c + dy * s
     right = dx * s - dy * c
     up = points[:, 2] - cam.mount_height_m
@@ -266,8 +312,8 @@ def project(points: np.ndarray, pose: np.ndarray, cam: CameraModel
 
 def _in_view(uv: np.ndarray, depth: np.ndarray, cam: CameraModel) -> np.ndarray:
     with np.errstate(invalid="ignore"):
-        return ((depth > 0.3) & (depth < cam.range_m) & (uv[:, 0] >= 0) &
-                (uv[:, 0] < cam.width_px) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height_px))
+        return ((depth > 0.3) & (depth < cam.range_m) & (uv[..., 0] >= 0) &
+                (uv[..., 0] < cam.width_px) & (uv[..., 1] >= 0) & (uv[..., 1] < cam.height_px))
 
 
 def _box_from_uv(uv: np.ndarray, cam: CameraModel) -> np.ndarray | None:
@@ -285,16 +331,18 @@ def _box_from_uv(uv: np.ndarray, cam: CameraModel) -> np.ndarray | None:
 def _boxes_from_corners(corners: np.ndarray, pose: np.ndarray, cam: CameraModel
                         ) -> tuple[np.ndarray, np.ndarray]:
     """``_box_from_uv`` of many objects at once: (K, C, 3) corners -> (K, 4) boxes and (K,)
-    whether each has one (corners in front of the camera spanning at least 2 px)."""
+    whether each has one (corners in front of the camera spanning at least 2 px); from R
+    poses (R, 3) at once: (R, K, 4) and (R, K)."""
     k, c, _ = corners.shape
     uv, d = project(corners.reshape(-1, 3), pose, cam)
-    uv, front = uv.reshape(k, c, 2), (d > 0.3).reshape(k, c)
-    lo = np.where(front[..., None], uv, np.inf).min(axis=1)
-    hi = np.where(front[..., None], uv, -np.inf).max(axis=1)
+    lead = uv.shape[:-2]
+    uv, front = uv.reshape(*lead, k, c, 2), (d > 0.3).reshape(*lead, k, c)
+    lo = np.where(front[..., None], uv, np.inf).min(axis=-2)
+    hi = np.where(front[..., None], uv, -np.inf).max(axis=-2)
     limit = np.array([cam.width_px - 1, cam.height_px - 1], dtype=np.float64)
     lo, hi = np.clip(lo, 0, limit), np.clip(hi, 0, limit)
-    ok = front.any(axis=1) & (hi[:, 0] - lo[:, 0] >= 2) & (hi[:, 1] - lo[:, 1] >= 2)
-    return np.concatenate([lo, hi], axis=1), ok
+    ok = front.any(axis=-1) & (hi[..., 0] - lo[..., 0] >= 2) & (hi[..., 1] - lo[..., 1] >= 2)
+    return np.concatenate([lo, hi], axis=-1), ok
 
 
 _BODY_POINTS = NUM_KEYPOINTS + 4

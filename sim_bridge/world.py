@@ -268,11 +268,10 @@ class World:
             [2000 + i for i in range(len(self.robots))] + [1000 + s.id for s in states])
         t = self.frame * DT_S
         occ = self.static_occluders.concat(dynamic)
-        points = self.detector.scene_points(states)
-        # A robot's own body never blocks its own camera (exclude_owner).
-        return [self.detector.detect(r.id, self.frame, t, r.pose, r.camera, states, occ,
-                                     self.det_rngs[i], points, exclude_owner=2000 + i)
-                for i, r in enumerate(self.robots)]
+        # A robot's own body never blocks its own camera (the last field: its owner id).
+        cameras = [(r.id, r.pose, r.camera, self.det_rngs[i], 2000 + i)
+                   for i, r in enumerate(self.robots)]
+        return self.detector.detect_frame(cameras, self.frame, t, states, occ)
 
     def _build_camera_path(self, render: RenderConfig | None,
                            degrade: DegradeConfig | Mapping[str, DegradeConfig] | None,

@@ -1,6 +1,7 @@
 import numpy as np
 
 from sim_bridge.detector import (
+    _BODY_POINTS,
     DetectorConfig,
     _box_from_uv,
     _boxes_from_corners,
@@ -72,3 +73,56 @@ def test_boxes_of_many_objects_equal_the_boxes_one_by_one():
                 np.testing.assert_array_equal(boxes[k], one)
                 checked += 1
     assert checked > 100
+
+
+def test_all_cameras_at_once_detect_what_each_camera_alone_does():
+    # detect_frame works out the geometry of every camera of a frame in one go; each
+    # camera's observation must be exactly the one it gets alone (same draws, same bytes).
+    import copy
+
+    w = World(3, num_robots=16, num_humans=3)
+    w.reset(seed=5)
+    for _ in range(8):
+        wf = w.step()
+    cams = [(r.id, r.pose, r.camera, copy.deepcopy(w.det_rngs[i]), 2000 + i)
+            for i, r in enumerate(w.robots)]
+    occ = w.static_occluders  # any occluder set: both calls see the same one
+    together = w.detector.detect_frame(copy.deepcopy(cams), wf.frame, wf.t_s,
+                                       w._last_states, occ)
+    people = 0
+    for cam, obs in zip(cams, together, strict=True):
+        alone = w.detector.detect(cam[0], wf.frame, wf.t_s, cam[1], cam[2], w._last_states,
+                                  occ, copy.deepcopy(cam[3]), cam[4])
+        for name in ("classes", "boxes_px", "confs", "tracks", "colors", "pose"):
+            np.testing.assert_array_equal(getattr(obs, name), getattr(alone, name))
+        assert obs.keypoints.keys() == alone.keypoints.keys()
+        for k in obs.keypoints:
+            np.testing.assert_array_equal(obs.keypoints[k], alone.keypoints[k])
+        assert obs.visibility == alone.visibility
+        people += len(obs.keypoints)
+    assert people > 0
+
+
+def test_worker_boxes_of_all_cameras_equal_the_boxes_one_by_one():
+    w = World(3, num_robots=16, num_humans=3)
+    w.reset(seed=2)
+    for _ in range(5):
+        w.step()
+    states = w._last_states
+    det = w.detector
+    poses = np.array([r.pose for r in w.robots])
+    cam = w.robots[0].camera
+    pts = det.scene_points(states)[det.obj_owners.size:]
+    uv, depth = project(pts, poses, cam)
+    seen = np.ones(depth.shape, dtype=bool)
+    may, boxes, _ = det._human_odds(poses, cam, states, uv, depth, seen)
+    checked = 0
+    for r in range(len(poses)):
+        for k in range(len(states)):
+            part = slice(_BODY_POINTS * k, _BODY_POINTS * (k + 1))
+            one = _box_from_uv(uv[r, part][depth[r, part] > 0.3], cam)
+            assert may[r, k] == (one is not None)
+            if one is not None:
+                np.testing.assert_array_equal(boxes[r, k], one)
+                checked += 1
+    assert checked > 5
