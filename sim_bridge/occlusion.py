@@ -58,11 +58,19 @@ def line_of_sight(eye: np.ndarray, points: np.ndarray, point_owners: np.ndarray,
     e = occ.edges[:, 1] - a                        # (E, 2)
     ao = a - o                                     # (E, 2)
     d0, d1 = d[:, 0, None], d[:, 1, None]          # (P, 1)
-    denom = d0 * e[None, :, 1] - d1 * e[None, :, 0]   # (P, E)
+    # (P, E) arrays, computed in place: the same values as the plain expressions
+    # denom = d0 * e1 - d1 * e0 and u = (ao0 * d1 - ao1 * d0) / denom.
+    denom = d0 * e[None, :, 1]
+    denom -= d1 * e[None, :, 0]
+    u = ao[None, :, 0] * d1
+    u -= ao[None, :, 1] * d0
     with np.errstate(divide="ignore", invalid="ignore"):
-        u = (ao[None, :, 0] * d1 - ao[None, :, 1] * d0) / denom
-    pi, ei = np.nonzero((u >= 0.0) & (u <= 1.0))
-    den = denom[pi, ei]
+        u /= denom
+    on_edge = u >= 0.0
+    on_edge &= u <= 1.0
+    flat = np.flatnonzero(on_edge)
+    pi, ei = np.divmod(flat, denom.shape[1])
+    den = denom.ravel()[flat]
     with np.errstate(divide="ignore", invalid="ignore"):
         t = (ao[:, 0] * e[:, 1] - ao[:, 1] * e[:, 0])[ei] / den
     hit = (np.abs(den) > 1e-12) & (t > 1e-6) & (t < 1.0 - 1e-6)
