@@ -88,12 +88,22 @@ def measure_onnx(args: argparse.Namespace) -> dict[str, Any]:
                       seed=args.seed, threads=args.threads)
 
 
+def measure_sim_tick(args: argparse.Namespace) -> dict[str, Any]:
+    """The sim bridge's CPU per 10 Hz tick: --robots robots, --humans workers, scenario 3,
+    default detector, ids and pose noise; everything but Zenoh's sending (docs/deploy.md)."""
+    from sim_bridge.bench_tick import bench_tick
+
+    return bench_tick(frames=args.sim_frames, robots=args.robots, humans=args.humans,
+                      seed=args.seed)
+
+
 # Name -> measurement. Keys of the JSON; extend with more functions of the same signature.
 MEASUREMENTS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "frame_compute_us": measure_frame_compute,
     "camera_us": measure_camera,
     "tracking_us": measure_tracking,
     "onnx_detect_us": measure_onnx,
+    "sim_tick_us": measure_sim_tick,
 }
 
 # The network part (codec_us, e2e_ms, zenoh_rtt_ms) lives in peer/bench_net.py.
@@ -138,6 +148,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="onnx_detect_us: its class map (docs/detectors.md)")
     p.add_argument("--onnx-frames", type=int, default=20,
                    help="onnx_detect_us: world frames rendered and detected (x 2 robots)")
+    p.add_argument("--sim-frames", type=int, default=100,
+                   help="sim_tick_us: sim bridge ticks timed (--robots robots, --humans workers)")
     p.add_argument("--ros2-frames", type=int, default=30,
                    help="ros2_input_us: frames of a one-robot pixel world fed to the input")
     p.add_argument("--secure", action="store_true",
@@ -187,6 +199,11 @@ def run(args: argparse.Namespace) -> int:
               f"{onnx['input_px'][1]}x{onnx['input_px'][0]}, {onnx['image_px'][0]}x"
               f"{onnx['image_px'][1]} images, {onnx['threads']} thread(s)): p50 "
               f"{onnx['p50'] / 1e3:.1f} ms, p99 {onnx['p99'] / 1e3:.1f} ms per image")
+    sim = results.get("sim_tick_us")
+    if isinstance(sim, dict) and "p50" in sim:
+        print(f"\nsim bridge: {sim['robots']} robots, {sim['humans']} workers: CPU per tick p50 "
+              f"{sim['p50'] / 1e3:.1f} ms, p99 {sim['p99'] / 1e3:.1f} ms, mean "
+              f"{sim['mean'] / 1e3:.1f} ms of the {sim['tick_budget_us'] / 1e3:.0f} ms tick")
     cam = results.get("camera_us")
     if isinstance(cam, dict) and "tick_budget_us" in cam:
         tick = cam["stages"][f"tick_{cam['robots']}_robots"]

@@ -119,3 +119,15 @@ def test_line_of_sight_on_the_worlds_own_scenes():
         np.testing.assert_array_equal(got, _dense_line_of_sight(eye, pts, owners, occ, 2000 + i))
         blocked += int((~got).sum())
     assert blocked > 0
+
+
+def test_the_tick_bench_runs_the_bridge_and_counts_its_payloads():
+    from sim_bridge.bench_tick import bench_tick
+    from swarm_cli.cmd_bench import MEASUREMENTS
+
+    assert "sim_tick_us" in MEASUREMENTS
+    r = bench_tick(frames=4, robots=2, humans=1)
+    assert r["ticks"] == 4 and r["robots"] == 2
+    assert r["p50"] > 0 and r["wall_us"]["p50"] > 0
+    # Two frames and a truth per tick, each at least a header.
+    assert r["payload_bytes_per_tick"] > 3 * 40
