@@ -55,15 +55,9 @@ def frame_msg(obs: FrameObservation, ts: float | None = None) -> FrameMsg:
     return FrameMsg(**frame_fields(obs, ts))
 
 
-def frame_payload(obs: FrameObservation, ts: float | None = None) -> bytes:
-    """``encode(frame_msg(obs, ts))``, the same bytes, at a fraction of the cost: the bridge
-    publishes one per robot per tick (codec.encode_frame's quick check instead of the
-    constructor's and encode's)."""
-    return encode_frame(**frame_fields(obs, ts))
-
-
 def frame_fields(obs: FrameObservation, ts: float | None = None) -> dict[str, Any]:
-    """FrameMsg's fields of one observation, of the wire's types."""
+    """FrameMsg's fields of one observation, of the wire's types: ``encode_frame(**fields)``
+    is ``encode(frame_msg(obs, ts))``, the same bytes, after one quick check."""
     return {
         "robot": obs.robot,
         "frame": int(obs.frame),
