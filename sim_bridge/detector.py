@@ -317,6 +317,9 @@ def _in_view(uv: np.ndarray, depth: np.ndarray, cam: CameraModel) -> np.ndarray:
 
 
 def _box_from_uv(uv: np.ndarray, cam: CameraModel) -> np.ndarray | None:
+    """The box of one thing's projected points in front of the camera (None: none, or under
+    2 px): the definition the vectorised boxes (``_boxes_from_corners``, the workers' boxes
+    in ``_human_odds``) are held to by the tests."""
     if len(uv) == 0:
         return None
     x1, y1 = np.nanmin(uv, axis=0).tolist()
