@@ -145,6 +145,10 @@ def check_i64(
         raise fail("size", where, f"expected {length} ints, got {n}")
     if max_len is not None and n > max_len:
         raise fail("size", where, f"expected at most {max_len} ints, got {n}")
+    # Plain ints in range (what the wire and int arrays give): one pass, no per-item call.
+    # Anything else takes the item by item check, which names the first bad one.
+    if all(type(x) is int and lo <= x <= hi for x in items):
+        return np.array(items, dtype=np.int64)
     for i, item in enumerate(items):
         check_int(item, f"{where}[{i}]", lo, hi)
     return np.array([int(x) for x in items], dtype=np.int64)
