@@ -43,7 +43,13 @@ a whole*: a Hungarian assignment of our named tracks to that robot's latest fres
 where a track or a report may also stay unpaired at ``pair_miss_nats``. A pair is confident
 when the best assignment without it costs at least ``ambiguity_nats`` more. Two
 same-dressed workers a metre apart each fit either report on their own; together, only one
-pairing of the two with the two fits well, which is what a per-track comparison misses.
+pairing of the two with the two fits well, which is what a per-track comparison misses
+(:mod:`swarm.tracking.pairing`).
+
+**Cost.** Every rule compares a track with a report by :meth:`FleetIds._fits`, and a frame
+asks for the same pair several times (the pairings, the let-go rule, the pairings again
+after a release): each report's prediction, each track's terms and each pair's fit are
+computed once per frame (:class:`_FrameTerms`).
 
 The id survives the robot that minted it: it is just a number that every robot holding a
 track of that worker keeps reporting.
@@ -60,6 +66,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from swarm.tracking.pairing import FORBIDDEN as _FORBIDDEN
+from swarm.tracking.pairing import Pairing
 from swarm.tracking.tracker import GATE_CHI2, Track, mahalanobis2
 
 log = logging.getLogger(__name__)
@@ -67,7 +75,6 @@ log = logging.getLogger(__name__)
 MAX_FLEET_ID = 2**31 - 1
 # Reports waiting for the next own frame: a few seconds of a large fleet's.
 MAX_PENDING = 4096
-_FORBIDDEN = 1e6
 
 
 @dataclass(frozen=True)
@@ -151,6 +158,12 @@ class _Entry:
     # The id this robot merged this one into: never adopted again (the stale entry would
     # otherwise catch the next track near where it was last seen).
     alias: int | None = None
+    # The newest frame any robot reported this id at (None: no report yet).
+    last: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.last is None and self.reports:
+            self.last = max(r.frame for r in self.reports.values())
 
     def latest(self) -> TrackReport | None:
         """The freshest report (the most precise of a frame)."""
@@ -161,34 +174,18 @@ class _Entry:
         return best
 
 
-class _Pairing:
-    """Our named tracks paired with one other robot's reports of one frame.
+class _FrameTerms:
+    """What one frame's fits share, computed once however many rules ask for a pair: per own
+    track id its position, covariance, pose variance and appearance as floats; per report its
+    prediction at the frame (:meth:`FleetIds._predict`) and appearance; per (track id, report)
+    the fit. Reports are keyed by object and kept here, so that a key stays theirs."""
 
-    ``cost`` is the (tracks + reports) x (reports + tracks) assignment matrix (``_fits`` in the
-    top-left block, the cost of leaving a track or a report unpaired on the side blocks'
-    diagonals); ``pairs`` {own track id: report} is its optimal assignment. A pair is *sure*
-    when the best assignment without it costs at least ``margin`` more: computed only for
-    the pairs a rule asks about (most frames ask about none).
-    """
-
-    def __init__(self, cost: np.ndarray, track_ids: list[int], reports: list[TrackReport],
-                 margin: float) -> None:
-        self.cost, self.margin = cost, margin
-        rows, cols = linear_sum_assignment(cost)
-        self.best = float(cost[rows, cols].sum())
-        n, m = len(track_ids), len(reports)
-        self._cell = {track_ids[i]: (i, j) for i, j in zip(rows.tolist(), cols.tolist(),
-                                                            strict=True) if i < n and j < m}
-        self.pairs = {tid: reports[j] for tid, (_, j) in self._cell.items()}
-        self._sure: dict[int, bool] = {}
-
-    def sure(self, track_id: int) -> bool:
-        if track_id not in self._sure:
-            alt = self.cost.copy()
-            alt[self._cell[track_id]] = _FORBIDDEN
-            rows, cols = linear_sum_assignment(alt)
-            self._sure[track_id] = float(alt[rows, cols].sum()) >= self.best + self.margin
-        return self._sure[track_id]
+    def __init__(self, frame: int) -> None:
+        self.frame = frame
+        self.tracks: dict[int, tuple[float, float, float, float, float, float,
+                                     tuple[float, ...]]] = {}
+        self.reports: dict[int, tuple[TrackReport, float, float, float, tuple[float, ...]]] = {}
+        self.fits: dict[tuple[int, int], float | None] = {}
 
 
 def mint_id(robot: str, frame: int, track: int, salt: int = 0) -> int:
@@ -209,6 +206,7 @@ class FleetIds:
         self.entries: dict[int, _Entry] = {}
         self._pending: list[TrackReport] = []
         self._merge_runs: dict[tuple[int, int], int] = {}
+        self._terms: _FrameTerms | None = None  # during assign() only
         self.minted = 0
         self.adopted = 0
         self.merged = 0
@@ -253,11 +251,12 @@ class FleetIds:
         old = e.reports.get(rep.robot)
         if old is None or rep.frame >= old.frame:
             e.reports[rep.robot] = rep
+            e.last = rep.frame if e.last is None else max(e.last, rep.frame)
 
     def _forget(self, frame: int) -> None:
         horizon = round(self.cfg.memory_s / self.cfg.dt_s)
         for h in [h for h, e in self.entries.items()
-                  if max((r.frame for r in e.reports.values()), default=frame) < frame - horizon]:
+                  if e.last is not None and e.last < frame - horizon]:
             del self.entries[h]
 
     # -- ids out -----------------------------------------------------------------------------
@@ -269,6 +268,14 @@ class FleetIds:
         ``alive``: every live own track (coasting ones too). Returns the ids, the renames
         {old: new} this frame made (merges), and this robot's reports to share.
         """
+        self._terms = _FrameTerms(frame)
+        try:
+            return self._assign(frame, matched, alive)
+        finally:
+            self._terms = None
+
+    def _assign(self, frame: int, matched: Sequence[Track], alive: Iterable[Track]
+                ) -> tuple[list[int], dict[int, int], list[TrackReport]]:
         self._apply_pending(frame)
         self._forget(frame)
         alive_ids = {t.id for t in alive}
@@ -298,43 +305,39 @@ class FleetIds:
             reports.append(rep)
         return ids, renames, reports
 
-    def _pairings(self, frame: int, matched: Sequence[Track]) -> dict[str, _Pairing]:
+    def _pairings(self, frame: int, matched: Sequence[Track]) -> dict[str, Pairing]:
         """Per other robot, our named tracks paired with its reports of its latest fresh
-        frame (see :class:`_Pairing`)."""
+        frame (see :class:`~swarm.tracking.pairing.Pairing`). A robot none of whose reports
+        fits any of our tracks pairs nothing and is left out."""
         cfg = self.cfg
         tracks = [t for t in matched if t.id in self.held]
+        if not tracks:
+            return {}
         by_robot: dict[str, list[TrackReport]] = {}
+        oldest = frame - cfg.merge_age_frames
         # Aliased ids too: a robot that has not merged (or revived) yet still reports one,
         # and the merge rule may need to follow it there (its birth decides, not our alias).
         for e in self.entries.values():
             for r, rep in e.reports.items():
-                if r != self.robot and rep.frame >= frame - cfg.merge_age_frames:
+                if rep.frame >= oldest and r != self.robot:
                     by_robot.setdefault(r, []).append(rep)
-        out: dict[str, _Pairing] = {}
-        if not tracks:
-            return out
-        n, miss = len(tracks), cfg.pair_miss_nats
+        out: dict[str, Pairing] = {}
+        track_ids = [t.id for t in tracks]
         for r in sorted(by_robot):
             last = max(p.frame for p in by_robot[r])
             reps = sorted((p for p in by_robot[r] if p.frame == last), key=lambda p: p.human)
-            m = len(reps)
-            # (tracks + reports) x (reports + tracks): the top-left block pairs, the diagonals
-            # of the two side blocks leave a track or a report unpaired, the rest is free.
-            c = np.full((n + m, m + n), _FORBIDDEN)
+            fits = {}
             for i, t in enumerate(tracks):
                 for j, p in enumerate(reps):
                     f = self._fits(t, p, frame)
                     if f is not None:
-                        c[i, j] = f
-                c[i, m + i] = miss
-            for j in range(m):
-                c[n + j, j] = miss
-            c[n:, m:] = 0.0
-            out[r] = _Pairing(c, [t.id for t in tracks], reps, cfg.ambiguity_nats)
+                        fits[(i, j)] = f
+            if fits:
+                out[r] = Pairing(fits, track_ids, reps, cfg.pair_miss_nats, cfg.ambiguity_nats)
         return out
 
     def _merge(self, frame: int, matched: Sequence[Track],
-               pairings: dict[str, _Pairing]) -> dict[int, int]:
+               pairings: dict[str, Pairing]) -> dict[int, int]:
         cfg = self.cfg
         renames: dict[int, int] = {}
         runs: dict[tuple[int, int], int] = {}
@@ -399,11 +402,7 @@ class FleetIds:
             return {}
         oldest = frame - round(cfg.revive_s / cfg.dt_s)
         dormant, live = [], []
-        # Per robot, the frames from which its tracks carry the ids it reports now.
-        since: dict[str, set[int]] = {}
-        for e in self.entries.values():
-            for r, rep in e.reports.items():
-                since.setdefault(r, set()).add(rep.since)
+        since: dict[str, set[int]] | None = None  # built for the first candidate old enough
         for h, e in self.entries.items():
             rep = e.latest()
             if e.alias is not None or rep is None:
@@ -412,8 +411,11 @@ class FleetIds:
             if h not in held_now and oldest <= last < frame - cfg.dormant_frames:
                 # Only an id that named a worker for a while: the ids that two robots minted
                 # at once and merged within a few frames stay behind as short-lived ghosts.
-                if last - e.born >= cfg.revive_min_life_frames and \
-                        not self._renamed(e, since):
+                if last - e.born < cfg.revive_min_life_frames:
+                    continue
+                if since is None:
+                    since = self._since_by_robot()
+                if not self._renamed(e, since):
                     dormant.append((h, e, rep))
             elif last >= frame - cfg.dormant_frames:
                 live.append((h, e))
@@ -455,6 +457,14 @@ class FleetIds:
                       x, y, frame)
         return out
 
+    def _since_by_robot(self) -> dict[str, set[int]]:
+        """Per robot, the frames from which its tracks carry the ids it reports now."""
+        since: dict[str, set[int]] = {}
+        for e in self.entries.values():
+            for r, rep in e.reports.items():
+                since.setdefault(r, set()).add(rep.since)
+        return since
+
     def _renamed(self, e: _Entry, since: dict[str, set[int]]) -> bool:
         """Some robot that reported this id went on under another one right after its last
         report of it (a track of that robot carries an id from then): the id was merged or
@@ -471,7 +481,7 @@ class FleetIds:
         return c is not None and c < bound
 
     def _release_conflicts(self, frame: int, matched: Sequence[Track],
-                           pairings: dict[str, _Pairing]) -> dict[int, int]:
+                           pairings: dict[str, Pairing]) -> dict[int, int]:
         """Give up ids that a robot with the longer claim reports elsewhere; {track: id}."""
         cfg = self.cfg
         runs: dict[tuple[int, str], int] = {}
@@ -584,16 +594,45 @@ class FleetIds:
         return xy, var
 
     def _fits(self, t: Track, rep: TrackReport, frame: int) -> float | None:
-        """Assignment cost of track ``t`` to report ``rep``'s worker, None outside the gates."""
+        r"""Assignment cost of track ``t`` to report ``rep``'s worker, None outside the gates.
+
+        With the report's prediction :math:`\mu, \sigma^2` (:meth:`_predict`), the track's
+        position :math:`s`, covariance :math:`P` and pose variance :math:`\sigma_p^2`
+        (:meth:`_pose_var`): :math:`S = P + (\sigma^2 + \sigma_p^2) I`,
+        :math:`d^2 = (s - \mu)^\top S^{-1} (s - \mu)` and the appearance distance
+        :math:`d_a = \lVert a_t - a_r \rVert`; the cost is
+        :math:`d^2 / 2 + \log\det S / 2 + (d_a / \sigma_a)^2 / 2`, gated on :math:`d_a` first
+        and then :math:`d^2`. Within :meth:`assign` the terms and the cost are kept for the
+        frame (:class:`_FrameTerms`)."""
+        terms = self._terms
+        if terms is None or terms.frame != frame:
+            terms = _FrameTerms(frame)  # outside assign(): nothing to share
+        key = (t.id, id(rep))
+        if key in terms.fits:
+            return terms.fits[key]
+        tt = terms.tracks.get(t.id)
+        if tt is None:
+            P = t.P
+            tt = terms.tracks[t.id] = (float(t.s[0]), float(t.s[1]), float(P[0, 0]),
+                                       float(P[0, 1]), float(P[1, 1]), self._pose_var(t),
+                                       tuple(t.app.tolist()))
+        rt = terms.reports.get(id(rep))
+        if rt is None:
+            xy, var = self._predict(rep, frame)
+            rt = terms.reports[id(rep)] = (rep, float(xy[0]), float(xy[1]), var,
+                                           tuple(rep.app.tolist()))
+        sx, sy, pxx, pxy, pyy, pose_var, t_app = tt
+        _, x, y, var, r_app = rt
+        terms.fits[key] = out = self._cost(sx - x, sy - y, pxx, pxy, pyy, var + pose_var,
+                                           math.dist(t_app, r_app))
+        return out
+
+    def _cost(self, dx: float, dy: float, pxx: float, pxy: float, pyy: float, var: float,
+              da: float) -> float | None:
         cfg = self.cfg
-        da = math.dist(t.app, rep.app)
         if da > cfg.app_gate:
             return None
-        xy, var = self._predict(rep, frame)
-        var += self._pose_var(t)
-        P = t.P
-        d2, logdet = mahalanobis2(float(t.s[0] - xy[0]), float(t.s[1] - xy[1]),
-                                  float(P[0, 0]) + var, float(P[0, 1]), float(P[1, 1]) + var)
+        d2, logdet = mahalanobis2(dx, dy, pxx + var, pxy, pyy + var)
         if d2 > cfg.gate_chi2:
             return None
         return float(0.5 * d2 + 0.5 * logdet + 0.5 * (da / cfg.app_sigma) ** 2)
