@@ -105,6 +105,8 @@ def check_f32(
     else:
         with np.errstate(over="ignore", invalid="ignore"):
             out = np.array(src, dtype=np.float32, order="C", copy=True)
+    if out.size <= _FEW and _few_fine(out, lo, hi):
+        return out
     finite = np.isfinite(out)
     if not finite.all():
         idx = _first(~finite)
@@ -118,6 +120,22 @@ def check_f32(
         idx = _first(bad)
         raise fail("range", where, f"expected values in {_bounds(lo, hi)}, got {out[idx]} at {idx}")
     return out
+
+
+# Up to this many values, a plain pass over them costs less than numpy's reductions (each a
+# microsecond or more per call, whatever the size): a seen message's fields are a few values.
+_FEW = 64
+
+
+def _few_fine(out: F32, lo: float | None, hi: float | None) -> bool:
+    """All values finite and within [lo, hi]; False sends check_f32 to the numpy checks,
+    which name the first bad value."""
+    vals = out.ravel().tolist()
+    if not all(map(math.isfinite, vals)):
+        return False
+    if vals and lo is not None and min(vals) < lo:
+        return False
+    return not (vals and hi is not None and max(vals) > hi)
 
 
 def check_i64(

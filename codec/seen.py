@@ -11,6 +11,7 @@ the position's uncertainty, an appearance descriptor and the frame its fleet id 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import pairwise
 from typing import Any, ClassVar
 
 import numpy as np
@@ -79,9 +80,9 @@ class SeenMsg(WireMessage):
     def __post_init__(self) -> None:
         self._check_header()
         humans = check_i64(self.humans, "seen.humans", 0, MAX_HUMAN_ID, max_len=MAX_DETECTIONS)
-        if humans.size > 1 and not bool((humans[1:] > humans[:-1]).all()):
-            raise fail("range", "seen.humans",
-                       f"expected sorted, distinct human ids, got {humans.tolist()}")
+        ids = humans.tolist()  # a few values: plain comparisons beat numpy's per-call cost
+        if any(b <= a for a, b in pairwise(ids)):
+            raise fail("range", "seen.humans", f"expected sorted, distinct human ids, got {ids}")
         k = len(humans)
         self._set("humans", humans)
         det = check_i64(self.det, "seen.det", 0, MAX_DETECTIONS - 1, length=k)
@@ -91,7 +92,7 @@ class SeenMsg(WireMessage):
         self._set("pos", check_f32(self.pos, "seen.pos", (k, POS_DIMS)))
         self._set("vel", check_f32(self.vel, "seen.vel", (k, VEL_DIMS)))
         std = check_f32(self.std, "seen.std", (k,))
-        if (std <= 0).any():
+        if any(x <= 0 for x in std.tolist()):
             i = int(np.argmax(std <= 0))
             raise fail("range", "seen.std", f"expected values > 0, got {std[i]} at {i}")
         self._set("std", std)

@@ -174,6 +174,12 @@ class _Entry:
         return best
 
 
+# A track's x, y, P_xx, P_xy, P_yy, pose variance and appearance; a report (kept, so that its
+# id stays its own), its predicted x, y and variance, and its appearance.
+_TrackTerms = tuple[float, float, float, float, float, float, tuple[float, ...]]
+_ReportTerms = tuple["TrackReport", float, float, float, tuple[float, ...]]
+
+
 class _FrameTerms:
     """What one frame's fits share, computed once however many rules ask for a pair: per own
     track id its position, covariance, pose variance and appearance as floats; per report its
@@ -182,9 +188,8 @@ class _FrameTerms:
 
     def __init__(self, frame: int) -> None:
         self.frame = frame
-        self.tracks: dict[int, tuple[float, float, float, float, float, float,
-                                     tuple[float, ...]]] = {}
-        self.reports: dict[int, tuple[TrackReport, float, float, float, tuple[float, ...]]] = {}
+        self.tracks: dict[int, _TrackTerms] = {}
+        self.reports: dict[int, _ReportTerms] = {}
         self.fits: dict[tuple[int, int], float | None] = {}
 
 
@@ -323,13 +328,20 @@ class FleetIds:
                     by_robot.setdefault(r, []).append(rep)
         out: dict[str, Pairing] = {}
         track_ids = [t.id for t in tracks]
+        terms = self._terms if self._terms is not None and self._terms.frame == frame else \
+            _FrameTerms(frame)
+        tts = [self._track_terms(t, terms) for t in tracks]
         for r in sorted(by_robot):
             last = max(p.frame for p in by_robot[r])
             reps = sorted((p for p in by_robot[r] if p.frame == last), key=lambda p: p.human)
             fits = {}
-            for i, t in enumerate(tracks):
-                for j, p in enumerate(reps):
-                    f = self._fits(t, p, frame)
+            for j, p in enumerate(reps):  # _fits, written out: this is most of a frame's pairs
+                rt = self._report_terms(p, terms)
+                for i, tt in enumerate(tts):
+                    key = (track_ids[i], id(p))
+                    if key not in terms.fits:
+                        terms.fits[key] = self._fit(tt, rt)
+                    f = terms.fits[key]
                     if f is not None:
                         fits[(i, j)] = f
             if fits:
@@ -608,31 +620,38 @@ class FleetIds:
         if terms is None or terms.frame != frame:
             terms = _FrameTerms(frame)  # outside assign(): nothing to share
         key = (t.id, id(rep))
-        if key in terms.fits:
-            return terms.fits[key]
+        if key not in terms.fits:
+            terms.fits[key] = self._fit(self._track_terms(t, terms),
+                                        self._report_terms(rep, terms))
+        return terms.fits[key]
+
+    def _track_terms(self, t: Track, terms: _FrameTerms) -> _TrackTerms:
         tt = terms.tracks.get(t.id)
         if tt is None:
             P = t.P
             tt = terms.tracks[t.id] = (float(t.s[0]), float(t.s[1]), float(P[0, 0]),
                                        float(P[0, 1]), float(P[1, 1]), self._pose_var(t),
                                        tuple(t.app.tolist()))
+        return tt
+
+    def _report_terms(self, rep: TrackReport, terms: _FrameTerms) -> _ReportTerms:
         rt = terms.reports.get(id(rep))
         if rt is None:
-            xy, var = self._predict(rep, frame)
+            xy, var = self._predict(rep, terms.frame)
             rt = terms.reports[id(rep)] = (rep, float(xy[0]), float(xy[1]), var,
                                            tuple(rep.app.tolist()))
+        return rt
+
+    def _fit(self, tt: _TrackTerms, rt: _ReportTerms) -> float | None:
+        """:meth:`_fits` from a track's and a report's terms."""
+        cfg = self.cfg
         sx, sy, pxx, pxy, pyy, pose_var, t_app = tt
         _, x, y, var, r_app = rt
-        terms.fits[key] = out = self._cost(sx - x, sy - y, pxx, pxy, pyy, var + pose_var,
-                                           math.dist(t_app, r_app))
-        return out
-
-    def _cost(self, dx: float, dy: float, pxx: float, pxy: float, pyy: float, var: float,
-              da: float) -> float | None:
-        cfg = self.cfg
+        da = math.dist(t_app, r_app)
         if da > cfg.app_gate:
             return None
-        d2, logdet = mahalanobis2(dx, dy, pxx + var, pxy, pyy + var)
+        var = var + pose_var
+        d2, logdet = mahalanobis2(sx - x, sy - y, pxx + var, pxy, pyy + var)
         if d2 > cfg.gate_chi2:
             return None
         return float(0.5 * d2 + 0.5 * logdet + 0.5 * (da / cfg.app_sigma) ** 2)
