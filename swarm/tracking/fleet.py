@@ -81,7 +81,7 @@ MAX_PENDING = 4096
 class TrackReport:
     """One robot's track of one worker in one frame (the per-human part of ``seen``).
 
-    xy, vel (2,) world frame (m, m/s); std_m position std (m); app (3,) mean RGB; born: the
+    xy, vel (2,) float64 world frame (m, m/s); std_m position std (m); app (3,) mean RGB; born: the
     frame at which the fleet id ``human`` was minted; since: the frame from which the
     reporting robot's track has carried that id.
     """
@@ -174,17 +174,26 @@ class _Entry:
         return best
 
 
-# A track's x, y, P_xx, P_xy, P_yy, pose variance and appearance; a report (kept, so that its
-# id stays its own), its predicted x, y and variance, and its appearance.
+# A track's x, y, P_xx, P_xy, P_yy, pose variance and appearance.
 _TrackTerms = tuple[float, float, float, float, float, float, tuple[float, ...]]
-_ReportTerms = tuple["TrackReport", float, float, float, tuple[float, ...]]
+
+
+class _ReportTerms:
+    """A report (kept, so that its id stays its own), its appearance as floats and, once a
+    track passes the appearance gate, its prediction (x, y, variance) at the frame."""
+
+    __slots__ = ("app", "pred", "rep")
+
+    def __init__(self, rep: TrackReport) -> None:
+        self.rep = rep
+        self.app = tuple(rep.app.tolist())
+        self.pred: tuple[float, float, float] | None = None
 
 
 class _FrameTerms:
     """What one frame's fits share, computed once however many rules ask for a pair: per own
     track id its position, covariance, pose variance and appearance as floats; per report its
-    prediction at the frame (:meth:`FleetIds._predict`) and appearance; per (track id, report)
-    the fit. Reports are keyed by object and kept here, so that a key stays theirs."""
+    appearance and prediction (:class:`_ReportTerms`); per (track id, report) the fit."""
 
     def __init__(self, frame: int) -> None:
         self.frame = frame
@@ -252,11 +261,13 @@ class FleetIds:
         if e is None:
             e = self.entries[rep.human] = _Entry(rep.born, {})
         # The oldest birth anyone reports wins: ids are names, the birth ranks them.
-        e.born = min(e.born, rep.born)
+        if rep.born < e.born:
+            e.born = rep.born
         old = e.reports.get(rep.robot)
         if old is None or rep.frame >= old.frame:
             e.reports[rep.robot] = rep
-            e.last = rep.frame if e.last is None else max(e.last, rep.frame)
+            if e.last is None or rep.frame > e.last:
+                e.last = rep.frame
 
     def _forget(self, frame: int) -> None:
         horizon = round(self.cfg.memory_s / self.cfg.dt_s)
@@ -340,7 +351,7 @@ class FleetIds:
                 for i, tt in enumerate(tts):
                     key = (track_ids[i], id(p))
                     if key not in terms.fits:
-                        terms.fits[key] = self._fit(tt, rt)
+                        terms.fits[key] = self._fit(tt, rt, frame)
                     f = terms.fits[key]
                     if f is not None:
                         fits[(i, j)] = f
@@ -595,12 +606,13 @@ class FleetIds:
         largest = 0.5 * (a + d) + math.sqrt(0.25 * (a - d) ** 2 + b * b)  # 2x2 eigenvalue
         return math.sqrt(largest + self._pose_var(t))
 
-    def _predict(self, rep: TrackReport, frame: int) -> tuple[np.ndarray, float]:
+    def _predict(self, rep: TrackReport, frame: int) -> tuple[tuple[float, float], float]:
         """Where ``rep``'s worker is expected at ``frame``, and the variance (m^2, per axis)."""
         cfg = self.cfg
         dt = max(0.0, (frame - rep.frame) * cfg.dt_s)
         short = min(dt, cfg.extrapolate_s)
-        xy = rep.xy + rep.vel * short
+        (x, y), (vx, vy) = rep.xy.tolist(), rep.vel.tolist()  # two values: floats, not numpy
+        xy = (x + vx * short, y + vy * short)
         var = rep.std_m ** 2 + (cfg.wander_mps * short) ** 2 + \
             (cfg.walk_mps * max(0.0, dt - cfg.extrapolate_s)) ** 2
         return xy, var
@@ -622,7 +634,7 @@ class FleetIds:
         key = (t.id, id(rep))
         if key not in terms.fits:
             terms.fits[key] = self._fit(self._track_terms(t, terms),
-                                        self._report_terms(rep, terms))
+                                        self._report_terms(rep, terms), frame)
         return terms.fits[key]
 
     def _track_terms(self, t: Track, terms: _FrameTerms) -> _TrackTerms:
@@ -637,19 +649,21 @@ class FleetIds:
     def _report_terms(self, rep: TrackReport, terms: _FrameTerms) -> _ReportTerms:
         rt = terms.reports.get(id(rep))
         if rt is None:
-            xy, var = self._predict(rep, terms.frame)
-            rt = terms.reports[id(rep)] = (rep, float(xy[0]), float(xy[1]), var,
-                                           tuple(rep.app.tolist()))
+            rt = terms.reports[id(rep)] = _ReportTerms(rep)
         return rt
 
-    def _fit(self, tt: _TrackTerms, rt: _ReportTerms) -> float | None:
-        """:meth:`_fits` from a track's and a report's terms."""
+    def _fit(self, tt: _TrackTerms, rt: _ReportTerms, frame: int) -> float | None:
+        """:meth:`_fits` from a track's and a report's terms (the report's prediction only
+        for a pair within the appearance gate)."""
         cfg = self.cfg
         sx, sy, pxx, pxy, pyy, pose_var, t_app = tt
-        _, x, y, var, r_app = rt
-        da = math.dist(t_app, r_app)
+        da = math.dist(t_app, rt.app)
         if da > cfg.app_gate:
             return None
+        if rt.pred is None:
+            (px, py), pvar = self._predict(rt.rep, frame)
+            rt.pred = (px, py, pvar)
+        x, y, var = rt.pred
         var = var + pose_var
         d2, logdet = mahalanobis2(sx - x, sy - y, pxx + var, pxy, pyy + var)
         if d2 > cfg.gate_chi2:

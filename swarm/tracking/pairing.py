@@ -40,10 +40,9 @@ class Pairing(Generic[R]):
         self.miss, self.margin = miss, margin
         self._cost: np.ndarray | None = None
         self._best: float | None = None
-        rows = [i for i, _ in fits]
-        cols = [j for _, j in fits]
-        if len(set(rows)) == len(rows) and len(set(cols)) == len(cols) and \
-                2.0 * miss not in fits.values():
+        rows = {i for i, _ in fits}
+        cols = {j for _, j in fits}
+        if len(rows) == len(cols) == len(fits) and 2.0 * miss not in fits.values():
             # Independent pairs, none on the tie: each is taken iff it beats two misses.
             cells = [ij for ij, c in fits.items() if c < 2.0 * miss]
         else:
