@@ -219,6 +219,9 @@ class FleetIds:
         self._conflict_runs: dict[tuple[int, str], int] = {}
         self.entries: dict[int, _Entry] = {}
         self._pending: list[TrackReport] = []
+        # Per other robot, its newest frame among the stored reports and those of that frame
+        # by id: what the pairings read, kept by _store instead of a pass over every entry.
+        self._newest: dict[str, tuple[int, dict[int, TrackReport]]] = {}
         self._merge_runs: dict[tuple[int, int], int] = {}
         self._terms: _FrameTerms | None = None  # during assign() only
         self.minted = 0
@@ -235,6 +238,7 @@ class FleetIds:
         self._conflict_runs.clear()
         self.entries.clear()
         self._pending.clear()
+        self._newest.clear()
         self._merge_runs.clear()
 
     # -- reports in --------------------------------------------------------------------------
@@ -268,6 +272,12 @@ class FleetIds:
             e.reports[rep.robot] = rep
             if e.last is None or rep.frame > e.last:
                 e.last = rep.frame
+            if rep.robot != self.robot:
+                newest = self._newest.get(rep.robot)
+                if newest is None or rep.frame > newest[0]:
+                    self._newest[rep.robot] = (rep.frame, {rep.human: rep})
+                elif rep.frame == newest[0]:
+                    newest[1][rep.human] = rep
 
     def _forget(self, frame: int) -> None:
         horizon = round(self.cfg.memory_s / self.cfg.dt_s)
@@ -329,22 +339,19 @@ class FleetIds:
         tracks = [t for t in matched if t.id in self.held]
         if not tracks:
             return {}
-        by_robot: dict[str, list[TrackReport]] = {}
         oldest = frame - cfg.merge_age_frames
-        # Aliased ids too: a robot that has not merged (or revived) yet still reports one,
-        # and the merge rule may need to follow it there (its birth decides, not our alias).
-        for e in self.entries.values():
-            for r, rep in e.reports.items():
-                if rep.frame >= oldest and r != self.robot:
-                    by_robot.setdefault(r, []).append(rep)
         out: dict[str, Pairing] = {}
         track_ids = [t.id for t in tracks]
         terms = self._terms if self._terms is not None and self._terms.frame == frame else \
             _FrameTerms(frame)
         tts = [self._track_terms(t, terms) for t in tracks]
-        for r in sorted(by_robot):
-            last = max(p.frame for p in by_robot[r])
-            reps = sorted((p for p in by_robot[r] if p.frame == last), key=lambda p: p.human)
+        # Aliased ids too: a robot that has not merged (or revived) yet still reports one,
+        # and the merge rule may need to follow it there (its birth decides, not our alias).
+        for r in sorted(self._newest):
+            last, by_id = self._newest[r]
+            if last < oldest:
+                continue
+            reps = [by_id[h] for h in sorted(by_id)]
             fits = {}
             for j, p in enumerate(reps):  # _fits, written out: this is most of a frame's pairs
                 rt = self._report_terms(p, terms)
