@@ -63,13 +63,11 @@ def measure_camera(args: argparse.Namespace) -> dict[str, Any]:
                                  "tick_keeps_up_p50", "tick_keeps_up_p99")}}
 
 
-def measure_tracking(args: argparse.Namespace) -> dict[str, Any]:
-    """Tracking + fleet ids per robot-frame: scenario 3, 3 workers, anonymous frames with the
-    default pose noise (docs/association.md)."""
+def _tracking(args: argparse.Namespace, robots: int) -> dict[str, Any]:
     from sim_bridge.episodes import EpisodeSpec
     from swarm.bench import tracking_compute
 
-    world = EpisodeSpec(scenario=3, robots=args.robots, humans=3, seconds=30.0).world()
+    world = EpisodeSpec(scenario=3, robots=robots, humans=3, seconds=30.0).world()
     wf = world.reset(seed=args.seed)
     frames = [wf.observations]
     for _ in range(args.tracking_frames - 1):
@@ -77,6 +75,18 @@ def measure_tracking(args: argparse.Namespace) -> dict[str, Any]:
     res = tracking_compute(frames)
     res["source"] = "sim_bridge scenario 3, 3 workers, anonymous ids, pose noise 0.1 m / 2 deg"
     return res
+
+
+def measure_tracking(args: argparse.Namespace) -> dict[str, Any]:
+    """Tracking + fleet ids per robot-frame: scenario 3, --robots robots, 3 workers, anonymous
+    frames with the default pose noise (docs/association.md)."""
+    return _tracking(args, args.robots)
+
+
+def measure_tracking16(args: argparse.Namespace) -> dict[str, Any]:
+    """The same with 16 robots, whatever --robots says: each robot associates against the
+    reports of 15 others (the fleet of ``swarm demo --robots 16``)."""
+    return _tracking(args, 16)
 
 
 def measure_onnx(args: argparse.Namespace) -> dict[str, Any]:
@@ -93,6 +103,7 @@ MEASUREMENTS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "frame_compute_us": measure_frame_compute,
     "camera_us": measure_camera,
     "tracking_us": measure_tracking,
+    "tracking16_us": measure_tracking16,
     "onnx_detect_us": measure_onnx,
 }
 
@@ -131,7 +142,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--camera-frames", type=int, default=40,
                    help="camera_us: world frames rendered and detected (x --robots)")
     p.add_argument("--tracking-frames", type=int, default=300,
-                   help="tracking_us: world frames replayed (x --robots robot-frames)")
+                   help="tracking_us, tracking16_us: world frames replayed (x --robots, x 16 "
+                        "robot-frames)")
     p.add_argument("--onnx-model", default=None, metavar="MODEL.onnx",
                    help="onnx_detect_us: time this YOLO export (default: a generated one)")
     p.add_argument("--onnx-classes", default=None, metavar="CLASSES.json",

@@ -66,8 +66,7 @@ class RobotIdentity:
             kp = obs.keypoints.get(m.local)
             if kp is not None:
                 keypoints[h] = kp
-        order = np.argsort([r.human for r in reports], kind="stable")
         # A shallow copy with the two fields swapped: the arrays were validated on the way in.
         named = copy.copy(obs)
         named.tracks, named.keypoints = tracks, keypoints
-        return IdentifiedFrame(named, [reports[i] for i in order], renames, rows)
+        return IdentifiedFrame(named, sorted(reports, key=lambda r: r.human), renames, rows)

@@ -61,3 +61,16 @@ def test_rtt_pairs_a_ping_with_its_own_pong_only():
     # 10.5 is a stale timestamp: pairing it with ping 4 would give a wrong round trip.
     assert _await_pong(q, (4).to_bytes(8, "little"), 10.0, 1e9) == pytest.approx(0.002)
     assert _await_pong(q, (5).to_bytes(8, "little"), 0.0, 0.0) is None  # timed out
+
+
+def test_tracking16_bench_runs_sixteen_robots_whatever_robots_says():
+    import argparse
+
+    from swarm_cli.cmd_bench import MEASUREMENTS
+
+    args = argparse.Namespace(robots=4, seed=0, tracking_frames=3)
+    res = MEASUREMENTS["tracking16_us"](args)
+    # every robot's frame is one sample: 16 robots x 3 frames x 3 replays from fresh state
+    assert res["robots"] == 16 and res["n"] == 16 * 3 * 3
+    assert 0 < res["p50"] <= res["p99"]
+    assert MEASUREMENTS["tracking_us"](args)["robots"] == 4
