@@ -351,7 +351,11 @@ class FleetIds:
             last, by_id = self._newest[r]
             if last < oldest:
                 continue
-            reps = [by_id[h] for h in sorted(by_id)]
+            # As the ids hold them (an id forgotten since takes its reports along).
+            reps = [by_id[h] for h in sorted(by_id)
+                    if h in self.entries and self.entries[h].reports.get(r) is by_id[h]]
+            if not reps:
+                continue
             fits = {}
             for j, p in enumerate(reps):  # _fits, written out: this is most of a frame's pairs
                 rt = self._report_terms(p, terms)
