@@ -46,10 +46,16 @@ same-dressed workers a metre apart each fit either report on their own; together
 pairing of the two with the two fits well, which is what a per-track comparison misses
 (:mod:`swarm.tracking.pairing`).
 
-**Cost.** Every rule compares a track with a report by :meth:`FleetIds._fits`, and a frame
-asks for the same pair several times (the pairings, the let-go rule, the pairings again
-after a release): each report's prediction, each track's terms and each pair's fit are
-computed once per frame (:class:`_FrameTerms`).
+**Cost.** With 16 robots a frame compares each own track with some 15-20 reports. Every
+rule compares a track with a report by :meth:`FleetIds._fits`, and a frame asks for the
+same pair several times (the pairings, the let-go rule, the pairings again after a
+release): each track's terms, each report's prediction (only once a track passes the
+appearance gate with it) and each pair's fit are computed once per frame
+(:class:`_FrameTerms`). The pairings read each robot's newest frame of reports from an
+index that storing a report keeps up to date, and solve an assignment only where a track
+or a report has two candidates. None of this changes a result: a fit is the same
+floating-point operations in the same order, and where a pairing skips the assignment its
+pairs are the assignment's unique optimum.
 
 The id survives the robot that minted it: it is just a number that every robot holding a
 track of that worker keeps reporting.
@@ -81,9 +87,9 @@ MAX_PENDING = 4096
 class TrackReport:
     """One robot's track of one worker in one frame (the per-human part of ``seen``).
 
-    xy, vel (2,) float64 world frame (m, m/s); std_m position std (m); app (3,) mean RGB; born: the
-    frame at which the fleet id ``human`` was minted; since: the frame from which the
-    reporting robot's track has carried that id.
+    xy, vel (2,) float64, world frame (m, m/s); std_m position std (m); app (3,) mean RGB;
+    born: the frame at which the fleet id ``human`` was minted; since: the frame from which
+    the reporting robot's track has carried that id.
     """
 
     robot: str
