@@ -138,18 +138,22 @@ def tracking_compute(frames: list[list[FrameObservation]], repeats: int = 3
     replayed ``repeats`` times, each from fresh state, as the peers would run it: every robot
     processes its frame (floor placement, tracker, fleet ids), then every report reaches every
     other robot for its next frame. Each robot-frame's ``process`` + ``receive`` is one sample.
+    ``cpu_us_mean``: the samples' mean in CPU time of this thread, which other jobs on the
+    machine disturb much less than the wall-clock percentiles.
     """
     from swarm.tracking import RobotIdentity
 
     if not frames or not frames[0]:
         raise ValueError("tracking_compute needs frames with at least one robot")
     samples: list[float] = []
+    cpu = 0.0
     persons: list[int] = []
     for _ in range(repeats):
         ident = {o.robot: RobotIdentity(o.robot) for o in frames[0]}
         for obs_k in frames:
             reports = []
             out = []
+            c0 = time.thread_time()
             for o in obs_k:
                 t0 = time.perf_counter()
                 idf = ident[o.robot].process(o)
@@ -160,8 +164,10 @@ def tracking_compute(frames: list[list[FrameObservation]], repeats: int = 3
                 t0 = time.perf_counter()
                 ident[o.robot].receive(reports)
                 out[i] += time.perf_counter() - t0
+            cpu += time.thread_time() - c0
             samples.extend(out)
     res: dict[str, object] = percentiles_us(samples)
+    res["cpu_us_mean"] = cpu * 1e6 / len(samples)
     res["robots"] = len(frames[0])
     res["persons_per_frame"] = float(np.mean(persons))
     return res

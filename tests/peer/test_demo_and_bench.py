@@ -72,5 +72,5 @@ def test_tracking16_bench_runs_sixteen_robots_whatever_robots_says():
     res = MEASUREMENTS["tracking16_us"](args)
     # every robot's frame is one sample: 16 robots x 3 frames x 3 replays from fresh state
     assert res["robots"] == 16 and res["n"] == 16 * 3 * 3
-    assert 0 < res["p50"] <= res["p99"]
+    assert 0 < res["p50"] <= res["p99"] and res["cpu_us_mean"] > 0
     assert MEASUREMENTS["tracking_us"](args)["robots"] == 4
