@@ -24,8 +24,6 @@ _ID = re.compile(ID_PATTERN)
 # distinct names): every message repeats its robot id, the regex need not.
 _GOOD_IDS: set[str] = set()
 _GOOD_IDS_MAX = 4096
-# Arrays up to this many values are checked value by value in Python (_all_within).
-_SMALL = 32
 
 
 def is_int(value: object) -> bool:
@@ -119,7 +117,7 @@ def check_f32(
     else:
         with np.errstate(over="ignore", invalid="ignore"):
             out = np.array(src, dtype=np.float32, order="C", copy=True)
-    if _all_within(out, lo, hi):
+    if out.size <= _FEW and _few_fine(out, lo, hi):
         return out
     finite = np.isfinite(out)
     if not finite.all():
@@ -136,19 +134,20 @@ def check_f32(
     return out
 
 
-def _all_within(out: F32, lo: float | None, hi: float | None) -> bool:
-    """All values finite and in [lo, hi] (the caller explains a failure). Messages carry
-    arrays of a few values, for which Python's comparisons beat NumPy's reductions by ~10x;
-    a comparison with NaN is False, so a NaN or infinity never passes."""
-    if out.size > _SMALL:
-        with np.errstate(invalid="ignore"):
-            if lo is None and hi is None:
-                return bool(np.isfinite(out).all())
-            return bool(np.isfinite(out).all() and (lo is None or out.min() >= lo)
-                        and (hi is None or out.max() <= hi))
-    lo_ = -math.inf if lo is None else lo
-    hi_ = math.inf if hi is None else hi
-    return all(lo_ <= x <= hi_ and x - x == 0.0 for x in out.ravel().tolist())
+# Up to this many values, a plain pass over them costs less than numpy's reductions (each a
+# microsecond or more per call, whatever the size): a seen message's fields are a few values.
+_FEW = 64
+
+
+def _few_fine(out: F32, lo: float | None, hi: float | None) -> bool:
+    """All values finite and within [lo, hi]; False sends check_f32 to the numpy checks,
+    which name the first bad value."""
+    vals = out.ravel().tolist()
+    if not all(map(math.isfinite, vals)):
+        return False
+    if vals and lo is not None and min(vals) < lo:
+        return False
+    return not (vals and hi is not None and max(vals) > hi)
 
 
 def check_i64(
@@ -176,8 +175,8 @@ def check_i64(
         raise fail("size", where, f"expected {length} ints, got {n}")
     if max_len is not None and n > max_len:
         raise fail("size", where, f"expected at most {max_len} ints, got {n}")
-    # Plain ints in range (what the wire gives): one pass; anything else is explained item by
-    # item below.
+    # Plain ints in range (what the wire and int arrays give): one pass, no per-item call.
+    # Anything else takes the item by item check, which names the first bad one.
     if all(type(x) is int and lo <= x <= hi for x in items):
         return np.array(items, dtype=np.int64)
     for i, item in enumerate(items):

@@ -43,7 +43,19 @@ a whole*: a Hungarian assignment of our named tracks to that robot's latest fres
 where a track or a report may also stay unpaired at ``pair_miss_nats``. A pair is confident
 when the best assignment without it costs at least ``ambiguity_nats`` more. Two
 same-dressed workers a metre apart each fit either report on their own; together, only one
-pairing of the two with the two fits well, which is what a per-track comparison misses.
+pairing of the two with the two fits well, which is what a per-track comparison misses
+(:mod:`swarm.tracking.pairing`).
+
+**Cost.** With 16 robots a frame compares each own track with some 15-20 reports. Every
+rule compares a track with a report by :meth:`FleetIds._fits`, and a frame asks for the
+same pair several times (the pairings, the let-go rule, the pairings again after a
+release): each track's terms, each report's prediction (only once a track passes the
+appearance gate with it) and each pair's fit are computed once per frame
+(:class:`_FrameTerms`). The pairings read each robot's newest frame of reports from an
+index that storing a report keeps up to date, and solve an assignment only where a track
+or a report has two candidates. None of this changes a result: a fit is the same
+floating-point operations in the same order, and where a pairing skips the assignment its
+pairs are the assignment's unique optimum.
 
 The id survives the robot that minted it: it is just a number that every robot holding a
 track of that worker keeps reporting.
@@ -60,6 +72,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from swarm.tracking.pairing import FORBIDDEN as _FORBIDDEN
+from swarm.tracking.pairing import Pairing
 from swarm.tracking.tracker import GATE_CHI2, Track, mahalanobis2
 
 log = logging.getLogger(__name__)
@@ -67,16 +81,15 @@ log = logging.getLogger(__name__)
 MAX_FLEET_ID = 2**31 - 1
 # Reports waiting for the next own frame: a few seconds of a large fleet's.
 MAX_PENDING = 4096
-_FORBIDDEN = 1e6
 
 
 @dataclass(frozen=True)
 class TrackReport:
     """One robot's track of one worker in one frame (the per-human part of ``seen``).
 
-    xy, vel (2,) world frame (m, m/s); std_m position std (m); app (3,) mean RGB; born: the
-    frame at which the fleet id ``human`` was minted; since: the frame from which the
-    reporting robot's track has carried that id.
+    xy, vel (2,) float64, world frame (m, m/s); std_m position std (m); app (3,) mean RGB;
+    born: the frame at which the fleet id ``human`` was minted; since: the frame from which
+    the reporting robot's track has carried that id.
     """
 
     robot: str
@@ -151,6 +164,12 @@ class _Entry:
     # The id this robot merged this one into: never adopted again (the stale entry would
     # otherwise catch the next track near where it was last seen).
     alias: int | None = None
+    # The newest frame any robot reported this id at (None: no report yet).
+    last: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.last is None and self.reports:
+            self.last = max(r.frame for r in self.reports.values())
 
     def latest(self) -> TrackReport | None:
         """The freshest report (the most precise of a frame)."""
@@ -161,34 +180,32 @@ class _Entry:
         return best
 
 
-class _Pairing:
-    """Our named tracks paired with one other robot's reports of one frame.
+# A track's x, y, P_xx, P_xy, P_yy, pose variance and appearance.
+_TrackTerms = tuple[float, float, float, float, float, float, tuple[float, ...]]
 
-    ``cost`` is the (tracks + reports) x (reports + tracks) assignment matrix (``_fits`` in the
-    top-left block, the cost of leaving a track or a report unpaired on the side blocks'
-    diagonals); ``pairs`` {own track id: report} is its optimal assignment. A pair is *sure*
-    when the best assignment without it costs at least ``margin`` more: computed only for
-    the pairs a rule asks about (most frames ask about none).
-    """
 
-    def __init__(self, cost: np.ndarray, track_ids: list[int], reports: list[TrackReport],
-                 margin: float) -> None:
-        self.cost, self.margin = cost, margin
-        rows, cols = linear_sum_assignment(cost)
-        self.best = float(cost[rows, cols].sum())
-        n, m = len(track_ids), len(reports)
-        self._cell = {track_ids[i]: (i, j) for i, j in zip(rows.tolist(), cols.tolist(),
-                                                            strict=True) if i < n and j < m}
-        self.pairs = {tid: reports[j] for tid, (_, j) in self._cell.items()}
-        self._sure: dict[int, bool] = {}
+class _ReportTerms:
+    """A report (kept, so that its id stays its own), its appearance as floats and, once a
+    track passes the appearance gate, its prediction (x, y, variance) at the frame."""
 
-    def sure(self, track_id: int) -> bool:
-        if track_id not in self._sure:
-            alt = self.cost.copy()
-            alt[self._cell[track_id]] = _FORBIDDEN
-            rows, cols = linear_sum_assignment(alt)
-            self._sure[track_id] = float(alt[rows, cols].sum()) >= self.best + self.margin
-        return self._sure[track_id]
+    __slots__ = ("app", "pred", "rep")
+
+    def __init__(self, rep: TrackReport) -> None:
+        self.rep = rep
+        self.app = tuple(rep.app.tolist())
+        self.pred: tuple[float, float, float] | None = None
+
+
+class _FrameTerms:
+    """What one frame's fits share, computed once however many rules ask for a pair: per own
+    track id its position, covariance, pose variance and appearance as floats; per report its
+    appearance and prediction (:class:`_ReportTerms`); per (track id, report) the fit."""
+
+    def __init__(self, frame: int) -> None:
+        self.frame = frame
+        self.tracks: dict[int, _TrackTerms] = {}
+        self.reports: dict[int, _ReportTerms] = {}
+        self.fits: dict[tuple[int, int], float | None] = {}
 
 
 def mint_id(robot: str, frame: int, track: int, salt: int = 0) -> int:
@@ -208,7 +225,11 @@ class FleetIds:
         self._conflict_runs: dict[tuple[int, str], int] = {}
         self.entries: dict[int, _Entry] = {}
         self._pending: list[TrackReport] = []
+        # Per other robot, its newest frame among the stored reports and those of that frame
+        # by id: what the pairings read, kept by _store instead of a pass over every entry.
+        self._newest: dict[str, tuple[int, dict[int, TrackReport]]] = {}
         self._merge_runs: dict[tuple[int, int], int] = {}
+        self._terms: _FrameTerms | None = None  # during assign() only
         self.minted = 0
         self.adopted = 0
         self.merged = 0
@@ -223,6 +244,7 @@ class FleetIds:
         self._conflict_runs.clear()
         self.entries.clear()
         self._pending.clear()
+        self._newest.clear()
         self._merge_runs.clear()
 
     # -- reports in --------------------------------------------------------------------------
@@ -249,15 +271,24 @@ class FleetIds:
         if e is None:
             e = self.entries[rep.human] = _Entry(rep.born, {})
         # The oldest birth anyone reports wins: ids are names, the birth ranks them.
-        e.born = min(e.born, rep.born)
+        if rep.born < e.born:
+            e.born = rep.born
         old = e.reports.get(rep.robot)
         if old is None or rep.frame >= old.frame:
             e.reports[rep.robot] = rep
+            if e.last is None or rep.frame > e.last:
+                e.last = rep.frame
+            if rep.robot != self.robot:
+                newest = self._newest.get(rep.robot)
+                if newest is None or rep.frame > newest[0]:
+                    self._newest[rep.robot] = (rep.frame, {rep.human: rep})
+                elif rep.frame == newest[0]:
+                    newest[1][rep.human] = rep
 
     def _forget(self, frame: int) -> None:
         horizon = round(self.cfg.memory_s / self.cfg.dt_s)
         for h in [h for h, e in self.entries.items()
-                  if max((r.frame for r in e.reports.values()), default=frame) < frame - horizon]:
+                  if e.last is not None and e.last < frame - horizon]:
             del self.entries[h]
 
     # -- ids out -----------------------------------------------------------------------------
@@ -269,6 +300,14 @@ class FleetIds:
         ``alive``: every live own track (coasting ones too). Returns the ids, the renames
         {old: new} this frame made (merges), and this robot's reports to share.
         """
+        self._terms = _FrameTerms(frame)
+        try:
+            return self._assign(frame, matched, alive)
+        finally:
+            self._terms = None
+
+    def _assign(self, frame: int, matched: Sequence[Track], alive: Iterable[Track]
+                ) -> tuple[list[int], dict[int, int], list[TrackReport]]:
         self._apply_pending(frame)
         self._forget(frame)
         alive_ids = {t.id for t in alive}
@@ -298,43 +337,47 @@ class FleetIds:
             reports.append(rep)
         return ids, renames, reports
 
-    def _pairings(self, frame: int, matched: Sequence[Track]) -> dict[str, _Pairing]:
+    def _pairings(self, frame: int, matched: Sequence[Track]) -> dict[str, Pairing]:
         """Per other robot, our named tracks paired with its reports of its latest fresh
-        frame (see :class:`_Pairing`)."""
+        frame (see :class:`~swarm.tracking.pairing.Pairing`). A robot none of whose reports
+        fits any of our tracks pairs nothing and is left out."""
         cfg = self.cfg
         tracks = [t for t in matched if t.id in self.held]
-        by_robot: dict[str, list[TrackReport]] = {}
+        if not tracks:
+            return {}
+        oldest = frame - cfg.merge_age_frames
+        out: dict[str, Pairing] = {}
+        track_ids = [t.id for t in tracks]
+        terms = self._terms if self._terms is not None and self._terms.frame == frame else \
+            _FrameTerms(frame)
+        tts = [self._track_terms(t, terms) for t in tracks]
         # Aliased ids too: a robot that has not merged (or revived) yet still reports one,
         # and the merge rule may need to follow it there (its birth decides, not our alias).
-        for e in self.entries.values():
-            for r, rep in e.reports.items():
-                if r != self.robot and rep.frame >= frame - cfg.merge_age_frames:
-                    by_robot.setdefault(r, []).append(rep)
-        out: dict[str, _Pairing] = {}
-        if not tracks:
-            return out
-        n, miss = len(tracks), cfg.pair_miss_nats
-        for r in sorted(by_robot):
-            last = max(p.frame for p in by_robot[r])
-            reps = sorted((p for p in by_robot[r] if p.frame == last), key=lambda p: p.human)
-            m = len(reps)
-            # (tracks + reports) x (reports + tracks): the top-left block pairs, the diagonals
-            # of the two side blocks leave a track or a report unpaired, the rest is free.
-            c = np.full((n + m, m + n), _FORBIDDEN)
-            for i, t in enumerate(tracks):
-                for j, p in enumerate(reps):
-                    f = self._fits(t, p, frame)
+        for r in sorted(self._newest):
+            last, by_id = self._newest[r]
+            if last < oldest:
+                continue
+            # As the ids hold them (an id forgotten since takes its reports along).
+            reps = [by_id[h] for h in sorted(by_id)
+                    if h in self.entries and self.entries[h].reports.get(r) is by_id[h]]
+            if not reps:
+                continue
+            fits = {}
+            for j, p in enumerate(reps):  # _fits, written out: this is most of a frame's pairs
+                rt = self._report_terms(p, terms)
+                for i, tt in enumerate(tts):
+                    key = (track_ids[i], id(p))
+                    if key not in terms.fits:
+                        terms.fits[key] = self._fit(tt, rt, frame)
+                    f = terms.fits[key]
                     if f is not None:
-                        c[i, j] = f
-                c[i, m + i] = miss
-            for j in range(m):
-                c[n + j, j] = miss
-            c[n:, m:] = 0.0
-            out[r] = _Pairing(c, [t.id for t in tracks], reps, cfg.ambiguity_nats)
+                        fits[(i, j)] = f
+            if fits:
+                out[r] = Pairing(fits, track_ids, reps, cfg.pair_miss_nats, cfg.ambiguity_nats)
         return out
 
     def _merge(self, frame: int, matched: Sequence[Track],
-               pairings: dict[str, _Pairing]) -> dict[int, int]:
+               pairings: dict[str, Pairing]) -> dict[int, int]:
         cfg = self.cfg
         renames: dict[int, int] = {}
         runs: dict[tuple[int, int], int] = {}
@@ -399,11 +442,7 @@ class FleetIds:
             return {}
         oldest = frame - round(cfg.revive_s / cfg.dt_s)
         dormant, live = [], []
-        # Per robot, the frames from which its tracks carry the ids it reports now.
-        since: dict[str, set[int]] = {}
-        for e in self.entries.values():
-            for r, rep in e.reports.items():
-                since.setdefault(r, set()).add(rep.since)
+        since: dict[str, set[int]] | None = None  # built for the first candidate old enough
         for h, e in self.entries.items():
             rep = e.latest()
             if e.alias is not None or rep is None:
@@ -412,8 +451,11 @@ class FleetIds:
             if h not in held_now and oldest <= last < frame - cfg.dormant_frames:
                 # Only an id that named a worker for a while: the ids that two robots minted
                 # at once and merged within a few frames stay behind as short-lived ghosts.
-                if last - e.born >= cfg.revive_min_life_frames and \
-                        not self._renamed(e, since):
+                if last - e.born < cfg.revive_min_life_frames:
+                    continue
+                if since is None:
+                    since = self._since_by_robot()
+                if not self._renamed(e, since):
                     dormant.append((h, e, rep))
             elif last >= frame - cfg.dormant_frames:
                 live.append((h, e))
@@ -455,6 +497,14 @@ class FleetIds:
                       x, y, frame)
         return out
 
+    def _since_by_robot(self) -> dict[str, set[int]]:
+        """Per robot, the frames from which its tracks carry the ids it reports now."""
+        since: dict[str, set[int]] = {}
+        for e in self.entries.values():
+            for r, rep in e.reports.items():
+                since.setdefault(r, set()).add(rep.since)
+        return since
+
     def _renamed(self, e: _Entry, since: dict[str, set[int]]) -> bool:
         """Some robot that reported this id went on under another one right after its last
         report of it (a track of that robot carries an id from then): the id was merged or
@@ -471,7 +521,7 @@ class FleetIds:
         return c is not None and c < bound
 
     def _release_conflicts(self, frame: int, matched: Sequence[Track],
-                           pairings: dict[str, _Pairing]) -> dict[int, int]:
+                           pairings: dict[str, Pairing]) -> dict[int, int]:
         """Give up ids that a robot with the longer claim reports elsewhere; {track: id}."""
         cfg = self.cfg
         runs: dict[tuple[int, str], int] = {}
@@ -573,27 +623,66 @@ class FleetIds:
         largest = 0.5 * (a + d) + math.sqrt(0.25 * (a - d) ** 2 + b * b)  # 2x2 eigenvalue
         return math.sqrt(largest + self._pose_var(t))
 
-    def _predict(self, rep: TrackReport, frame: int) -> tuple[np.ndarray, float]:
+    def _predict(self, rep: TrackReport, frame: int) -> tuple[tuple[float, float], float]:
         """Where ``rep``'s worker is expected at ``frame``, and the variance (m^2, per axis)."""
         cfg = self.cfg
         dt = max(0.0, (frame - rep.frame) * cfg.dt_s)
         short = min(dt, cfg.extrapolate_s)
-        xy = rep.xy + rep.vel * short
+        (x, y), (vx, vy) = rep.xy.tolist(), rep.vel.tolist()  # two values: floats, not numpy
+        xy = (x + vx * short, y + vy * short)
         var = rep.std_m ** 2 + (cfg.wander_mps * short) ** 2 + \
             (cfg.walk_mps * max(0.0, dt - cfg.extrapolate_s)) ** 2
         return xy, var
 
     def _fits(self, t: Track, rep: TrackReport, frame: int) -> float | None:
-        """Assignment cost of track ``t`` to report ``rep``'s worker, None outside the gates."""
+        r"""Assignment cost of track ``t`` to report ``rep``'s worker, None outside the gates.
+
+        With the report's prediction :math:`\mu, \sigma^2` (:meth:`_predict`), the track's
+        position :math:`s`, covariance :math:`P` and pose variance :math:`\sigma_p^2`
+        (:meth:`_pose_var`): :math:`S = P + (\sigma^2 + \sigma_p^2) I`,
+        :math:`d^2 = (s - \mu)^\top S^{-1} (s - \mu)` and the appearance distance
+        :math:`d_a = \lVert a_t - a_r \rVert`; the cost is
+        :math:`d^2 / 2 + \log\det S / 2 + (d_a / \sigma_a)^2 / 2`, gated on :math:`d_a` first
+        and then :math:`d^2`. Within :meth:`assign` the terms and the cost are kept for the
+        frame (:class:`_FrameTerms`)."""
+        terms = self._terms
+        if terms is None or terms.frame != frame:
+            terms = _FrameTerms(frame)  # outside assign(): nothing to share
+        key = (t.id, id(rep))
+        if key not in terms.fits:
+            terms.fits[key] = self._fit(self._track_terms(t, terms),
+                                        self._report_terms(rep, terms), frame)
+        return terms.fits[key]
+
+    def _track_terms(self, t: Track, terms: _FrameTerms) -> _TrackTerms:
+        tt = terms.tracks.get(t.id)
+        if tt is None:
+            P = t.P
+            tt = terms.tracks[t.id] = (float(t.s[0]), float(t.s[1]), float(P[0, 0]),
+                                       float(P[0, 1]), float(P[1, 1]), self._pose_var(t),
+                                       tuple(t.app.tolist()))
+        return tt
+
+    def _report_terms(self, rep: TrackReport, terms: _FrameTerms) -> _ReportTerms:
+        rt = terms.reports.get(id(rep))
+        if rt is None:
+            rt = terms.reports[id(rep)] = _ReportTerms(rep)
+        return rt
+
+    def _fit(self, tt: _TrackTerms, rt: _ReportTerms, frame: int) -> float | None:
+        """:meth:`_fits` from a track's and a report's terms (the report's prediction only
+        for a pair within the appearance gate)."""
         cfg = self.cfg
-        da = math.dist(t.app, rep.app)
+        sx, sy, pxx, pxy, pyy, pose_var, t_app = tt
+        da = math.dist(t_app, rt.app)
         if da > cfg.app_gate:
             return None
-        xy, var = self._predict(rep, frame)
-        var += self._pose_var(t)
-        P = t.P
-        d2, logdet = mahalanobis2(float(t.s[0] - xy[0]), float(t.s[1] - xy[1]),
-                                  float(P[0, 0]) + var, float(P[0, 1]), float(P[1, 1]) + var)
+        if rt.pred is None:
+            (px, py), pvar = self._predict(rt.rep, frame)
+            rt.pred = (px, py, pvar)
+        x, y, var = rt.pred
+        var = var + pose_var
+        d2, logdet = mahalanobis2(sx - x, sy - y, pxx + var, pxy, pyy + var)
         if d2 > cfg.gate_chi2:
             return None
         return float(0.5 * d2 + 0.5 * logdet + 0.5 * (da / cfg.app_sigma) ** 2)

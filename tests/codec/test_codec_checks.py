@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from codec import CodecError
-from codec.check import _GOOD_IDS, _SMALL, check_f32, check_i64, check_id
+from codec.check import _FEW, _GOOD_IDS, check_f32, check_i64, check_id
 
 SPECIAL = [math.nan, math.inf, -math.inf, 0.0, -0.0, 1.0, -1.0, 1e30, -1e30, 0.5]
 
@@ -36,8 +36,8 @@ def reason_of(fn, *args, **kw) -> str | None:
 
 
 @settings(max_examples=400, deadline=None)
-@given(size=st.sampled_from([0, 1, 3, 4, _SMALL, _SMALL + 1, 64]),
-       values=st.lists(st.sampled_from(SPECIAL) | st.floats(-2, 2), min_size=64, max_size=64),
+@given(size=st.sampled_from([0, 1, 3, 4, _FEW, _FEW + 1, 96]),
+       values=st.lists(st.sampled_from(SPECIAL) | st.floats(-2, 2), min_size=96, max_size=96),
        bounds=st.sampled_from([(None, None), (0.0, 1.0), (0.0, None), (None, 1.0)]))
 def test_f32_fast_path_agrees_with_the_plain_rule(size, values, bounds):
     lo, hi = bounds
