@@ -124,6 +124,11 @@ def _truth_humans(humans: list[HumanFields]) -> tuple[TruthHuman, ...]:
     return tuple(TruthHuman(human=h, pos=p, label=lab, future=f) for h, p, lab, f in humans)
 
 
+# Between two robots' frames of one tick (BridgeConfig.frame_gap_ms); at most MAX.
+DEFAULT_FRAME_GAP_MS = 2.0
+MAX_FRAME_GAP_MS = 20.0
+
+
 @dataclass
 class BridgeConfig:
     fleet: str = "default"
@@ -160,10 +165,19 @@ class BridgeConfig:
     # FrameMsg (sim_bridge/ros2_camera.py, docs/ros2.md), on this ROS domain.
     ros2: bool = False
     ros2_domain: int = 0
+    # The robots' frames of one tick leave this far apart (robot i at tick + i x gap), as
+    # separate cameras do, not all in the same instant: on one small host sixteen peers
+    # woken at once share the CPU in slices and all finish late (docs/deploy.md, 16 robots).
+    # Each frame's ts is still its own moment of sending; 0 sends them back to back. At most
+    # half a tick in all (frame_gap_s).
+    frame_gap_ms: float = DEFAULT_FRAME_GAP_MS
 
     def __post_init__(self) -> None:
         if not self.rate_hz > 0:  # (also NaN)
             raise ValueError(f"--rate must be > 0 frames per second, got {self.rate_hz}")
+        if not 0 <= self.frame_gap_ms <= MAX_FRAME_GAP_MS:
+            raise ValueError(f"--frame-gap-ms must be within 0..{MAX_FRAME_GAP_MS}, got "
+                             f"{self.frame_gap_ms}")
         if not self.seconds > 0:
             raise ValueError(f"--seconds must be > 0, got {self.seconds}")
         if self.lookahead < 0:
@@ -174,6 +188,13 @@ class BridgeConfig:
             raise ValueError("--save-every must be >= 1 and --save-max >= 0")
         self.degrade_robots = tuple(self.degrade_robots)
         self.episode_spec()  # validates detector and damage
+
+    @property
+    def frame_gap_s(self) -> float:
+        """The gap in use: frame_gap_ms, narrowed so that a tick's frames leave within its
+        first half (a fast clock or a large fleet)."""
+        half_tick_s = 0.5 / self.rate_hz
+        return min(self.frame_gap_ms / 1000.0, half_tick_s / max(1, self.robots - 1))
 
     def episode_spec(self):
         from sim_bridge.episodes import EpisodeSpec
@@ -327,7 +348,12 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
                 ros2.publish(obs, k)
         else:
             fields = [frame_fields(obs, ts=0.0) for obs in wf.observations]
-            for f in fields:
+            t_tick, gap_s = time.monotonic(), cfg.frame_gap_s
+            for i, f in enumerate(fields):
+                if i and gap_s > 0:
+                    wait = t_tick + i * gap_s - time.monotonic()
+                    if wait > 0:
+                        stop.wait(wait)
                 f["ts"] = time.time()
                 put_with_source(pubs[f["robot"]], encode_frame(**f), k)
         views = view_fields([o.robot for o in wf.observations], wf.det_truth)

@@ -31,6 +31,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--fleet", default="default")
     p.add_argument("--rate", type=float, default=10.0, help="frames per second (default 10)")
+    p.add_argument("--frame-gap-ms", type=float, default=None, metavar="MS",
+                   help="the robots' frames of one tick leave this far apart, as separate "
+                        "cameras do (default 2; 0: all at once; at most half a tick in all)")
     p.add_argument("--layout", default="default", help="layout name or JSON file")
     p.add_argument("--wait-robots", type=int, default=0, metavar="N",
                    help="before the first frame, wait until N robot peers are alive")
@@ -73,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
         cfg = BridgeConfig(fleet=args.fleet, scenario=args.scenario, robots=args.robots,
                            humans=args.humans, seconds=args.seconds, seed=args.seed,
                            rate_hz=args.rate, layout=args.layout, wait_robots=args.wait_robots,
+                           **({} if args.frame_gap_ms is None
+                              else {"frame_gap_ms": args.frame_gap_ms}),
                            wait_s=args.wait_s, detector=cam.detector,
                            blur_kernel_px=cam.blur_kernel_px, noise_std_8bit=cam.noise_std_8bit,
                            degrade_robots=cam.degrade_robots, save_images_dir=args.save_images,

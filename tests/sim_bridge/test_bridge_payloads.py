@@ -131,3 +131,26 @@ def test_the_tick_bench_runs_the_bridge_and_counts_its_payloads():
     assert r["p50"] > 0 and r["wall_us"]["p50"] > 0
     # Two frames and a truth per tick, each at least a header.
     assert r["payload_bytes_per_tick"] > 3 * 40
+
+
+def test_a_ticks_frames_leave_a_gap_apart_each_stamped_when_it_leaves():
+    cfg = BridgeConfig(robots=4, humans=1, seconds=0.2, rate_hz=10.0, seed=3, lookahead=0,
+                       frame_gap_ms=5.0)
+    session = RecordingSession()
+    assert run_bridge(session, cfg, threading.Event()) == 2
+    frames = [decode_sample(k, p) for k, p in session.sent if k != truth_key(cfg.fleet)]
+    for tick in (0, 1):
+        ts = sorted(m.ts for m in frames if m.frame == tick)
+        assert len(ts) == 4
+        gaps = np.diff(ts)
+        assert (gaps >= 0.0045).all() and (gaps < 0.05).all()  # 5 ms apart, each its own ts
+
+
+def test_the_gap_shrinks_to_fit_half_a_tick_and_zero_sends_back_to_back():
+    assert BridgeConfig(robots=16, rate_hz=10.0).frame_gap_s == pytest.approx(0.002)
+    assert BridgeConfig(robots=16, rate_hz=1000.0).frame_gap_s == pytest.approx(0.0005 / 15)
+    assert BridgeConfig(robots=1).frame_gap_s == pytest.approx(0.002)
+    assert BridgeConfig(robots=16, frame_gap_ms=0.0).frame_gap_s == 0.0
+    for bad in (-1.0, 21.0, float("nan")):
+        with pytest.raises(ValueError, match="frame-gap-ms"):
+            BridgeConfig(frame_gap_ms=bad)
