@@ -2,7 +2,7 @@
 
 At 10 Hz wall clock it publishes, for every robot, that robot's FrameMsg on
 ``swarm/<fleet>/sim/<robot>/frame`` and the frame's TruthMsg on ``swarm/<fleet>/sim/truth``
-(the frames first, back to back, then the truth: scorers match by frame index). A user's
+(the frames first, ``frame_gap_ms`` apart, then the truth: scorers match by frame index). A user's
 own detector replaces it by publishing the same messages. With ``ros2`` the frames go out as
 ROS 2 topics in rmw_zenoh's layout instead (sim_bridge/ros2_camera.py, docs/ros2.md).
 
@@ -341,8 +341,8 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
     published = 0
     for k in paced_frames(round(cfg.seconds * cfg.rate_hz), cfg.rate_hz, stop):
         wf, future = source.next()
-        # Build the messages first so that the robots' frames leave back to back; each
-        # frame's ts is taken just before its own encoding and publication.
+        # Build the messages first so that the robots' frames leave on time, frame_gap_s
+        # apart; each frame's ts is taken just before its own encoding and publication.
         if ros2 is not None:
             for obs in wf.observations:
                 ros2.publish(obs, k)
