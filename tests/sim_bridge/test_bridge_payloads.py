@@ -142,8 +142,11 @@ def test_a_ticks_frames_leave_a_gap_apart_each_stamped_when_it_leaves():
     for tick in (0, 1):
         ts = sorted(m.ts for m in frames if m.frame == tick)
         assert len(ts) == 4
-        gaps = np.diff(ts)
-        assert (gaps >= 0.0045).all() and (gaps < 0.05).all()  # 5 ms apart, each its own ts
+        # Robot i leaves at the tick's start + i x 5 ms (a schedule, not a sleep after each:
+        # one late put does not push the rest), each with its own ts.
+        offsets = np.array(ts) - ts[0]
+        assert (offsets >= np.arange(4) * 0.005 - 0.0005).all()
+        assert offsets[-1] < 0.05
 
 
 def test_the_gap_shrinks_to_fit_half_a_tick_and_zero_sends_back_to_back():
