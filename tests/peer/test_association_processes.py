@@ -20,9 +20,12 @@ pytestmark = pytest.mark.timeout(180)
 
 # Every message has to make its round for the comparison to hold: generous waits at a slow
 # frame clock, so that a scheduling hiccup of the host is not read as a different decision
-# (with 90 ms at 5 Hz a full-suite run once saw one vote differ).
-TRACK_FLAGS = ["--deadline-ms", "150", "--vote-deadline-ms", "150", "--grace-ms", "150",
+# (with 90 ms at 5 Hz a full-suite run once saw one vote differ, with 150 ms at 3 Hz a
+# fresh-clone run once). Both phases together stay under the 500 ms between frames at 2 Hz:
+# a newer frame would end the round.
+TRACK_FLAGS = ["--deadline-ms", "200", "--vote-deadline-ms", "240", "--grace-ms", "200",
                "--identity", "track"]
+RATE_HZ = 2.0
 
 
 @pytest.fixture(scope="module")
@@ -80,8 +83,8 @@ def test_tracking_peers_name_and_decide_as_the_in_process_evaluation(tracking_sw
     humans = {h for (_, _, h) in ref}
     assert len(humans) >= 2, "the episode shows fewer than two workers"
     t0 = time.time()
-    pub = FramePublisher(sw.session, frames, rate_hz=3.0).start()
-    pub.join(30)
+    pub = FramePublisher(sw.session, frames, rate_hz=RATE_HZ).start()
+    pub.join(len(frames) / RATE_HZ + 15)
     assert pub.sent == len(frames)
     want = {r: {(f, h) for (rr, f, h) in ref if rr == r} for r in ROBOTS}
     for r in ROBOTS:
