@@ -125,7 +125,7 @@ def _truth_humans(humans: list[HumanFields]) -> tuple[TruthHuman, ...]:
 
 
 # Between two robots' frames of one tick (BridgeConfig.frame_gap_ms); at most MAX.
-DEFAULT_FRAME_GAP_MS = 2.0
+DEFAULT_FRAME_GAP_MS = 0.0
 MAX_FRAME_GAP_MS = 20.0
 
 

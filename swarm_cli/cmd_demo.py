@@ -301,7 +301,24 @@ def swarm_spec(args: argparse.Namespace, cam: CameraOptions, weights: str | None
                                 "frame" if world.ids == "oracle" else "track", *ros2_peer,
                                 *args.peer_arg],
                      sim_args=["--rate", f"{args.rate:g}", *cam.argv(), *world.argv(),
-                               *ros2_sim])
+                               *ros2_sim, "--frame-gap-ms", f"{demo_frame_gap_ms(args.robots):g}"])
+
+
+# More peers than this many per core, all on this host: the sim spaces a tick's frames
+# (sim_bridge.bridge.BridgeConfig.frame_gap_ms) so that they do not all wake at once.
+PEERS_PER_CORE_AT_ONCE = 2
+CROWDED_FRAME_GAP_MS = 2.0
+
+
+def demo_frame_gap_ms(robots: int, cores: int | None = None) -> float:
+    """The gap between a tick's robot frames for a demo of ``robots`` peers on this host: 0
+    (back to back) while the host has a core for every two of them; else 2 ms, which took
+    `late` on 16 robots from 30-39 % to 6 % (docs/deploy.md). A gap costs the first robots
+    of a tick the wait for the last ones: 9 ms of p50 on the 4-robot demo."""
+    import os
+
+    cores = cores or os.cpu_count() or 1
+    return CROWDED_FRAME_GAP_MS if robots > PEERS_PER_CORE_AT_ONCE * cores else 0.0
 
 
 def _open_session(connect: str, listen: str, secure: str | None = None):

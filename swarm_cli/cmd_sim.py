@@ -33,7 +33,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--rate", type=float, default=10.0, help="frames per second (default 10)")
     p.add_argument("--frame-gap-ms", type=float, default=None, metavar="MS",
                    help="the robots' frames of one tick leave this far apart, as separate "
-                        "cameras do (default 2; 0: all at once; at most half a tick in all)")
+                        "cameras do (default 0: all at once; at most half a tick in all; swarm "
+                        "demo sets 2 for more than two peers per core)")
     p.add_argument("--layout", default="default", help="layout name or JSON file")
     p.add_argument("--wait-robots", type=int, default=0, metavar="N",
                    help="before the first frame, wait until N robot peers are alive")

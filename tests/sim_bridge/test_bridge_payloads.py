@@ -150,10 +150,30 @@ def test_a_ticks_frames_leave_a_gap_apart_each_stamped_when_it_leaves():
 
 
 def test_the_gap_shrinks_to_fit_half_a_tick_and_zero_sends_back_to_back():
-    assert BridgeConfig(robots=16, rate_hz=10.0).frame_gap_s == pytest.approx(0.002)
-    assert BridgeConfig(robots=16, rate_hz=1000.0).frame_gap_s == pytest.approx(0.0005 / 15)
-    assert BridgeConfig(robots=1).frame_gap_s == pytest.approx(0.002)
+    assert BridgeConfig(robots=16, frame_gap_ms=2.0).frame_gap_s == pytest.approx(0.002)
+    assert BridgeConfig(robots=16, rate_hz=1000.0, frame_gap_ms=2.0).frame_gap_s == pytest.approx(
+        0.0005 / 15)
+    assert BridgeConfig(robots=1, frame_gap_ms=2.0).frame_gap_s == pytest.approx(0.002)
+    assert BridgeConfig(robots=16).frame_gap_s == 0.0  # the sim default: back to back
     assert BridgeConfig(robots=16, frame_gap_ms=0.0).frame_gap_s == 0.0
     for bad in (-1.0, 21.0, float("nan")):
         with pytest.raises(ValueError, match="frame-gap-ms"):
             BridgeConfig(frame_gap_ms=bad)
+
+
+def test_the_demo_spaces_the_frames_only_when_the_host_is_crowded():
+    from peer.launch import LocalSwarm
+    from swarm_cli.camera_args import camera_options
+    from swarm_cli.cmd_demo import demo_frame_gap_ms, swarm_spec
+    from swarm_cli.main import build_parser
+
+    assert demo_frame_gap_ms(4, cores=2) == 0.0
+    assert demo_frame_gap_ms(5, cores=2) == demo_frame_gap_ms(16, cores=2) == 2.0
+    assert demo_frame_gap_ms(16, cores=8) == 0.0
+    argv = ["demo", "--robots", "16"]
+    args = build_parser(argv).parse_args(argv)
+    sim = LocalSwarm(swarm_spec(args, camera_options(args), None)).sim_argv()
+    gap = float(sim[sim.index("--frame-gap-ms") + 1])
+    assert gap == demo_frame_gap_ms(16)
+    sim_argv = sim[sim.index("sim"):]
+    assert build_parser(sim_argv).parse_args(sim_argv).frame_gap_ms == gap
