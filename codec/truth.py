@@ -179,11 +179,16 @@ def encode_truth(*, frame: int, ts: float, humans: Sequence[HumanFields],
                                [_human_map(h, p, lab, f.tolist()) for h, p, lab, f in humans],
                                [_view_map(r, d.tolist(), h.tolist()) for r, d, h in views]),
                     TruthMsg.KIND)
-    msg = TruthMsg(frame=frame, ts=ts,
-                   humans=tuple(TruthHuman(human=h, pos=p, label=lab, future=f)
-                                for h, p, lab, f in humans),
-                   views=tuple(TruthView(robot=r, det=d, human=h) for r, d, h in views))
-    return pack(msg.to_wire(), TruthMsg.KIND)
+    return pack(truth_from_fields(frame, ts, humans, views).to_wire(), TruthMsg.KIND)
+
+
+def truth_from_fields(frame: int, ts: float, humans: Sequence[HumanFields],
+                      views: Sequence[ViewFields] = ()) -> TruthMsg:
+    """The validated TruthMsg of ``encode_truth``'s fields."""
+    return TruthMsg(frame=frame, ts=ts,
+                    humans=tuple(TruthHuman(human=h, pos=p, label=lab, future=f)
+                                 for h, p, lab, f in humans),
+                    views=tuple(TruthView(robot=r, det=d, human=h) for r, d, h in views))
 
 
 def _ints(a: object, lo: int, hi: int, max_len: int) -> bool:

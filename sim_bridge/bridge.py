@@ -38,7 +38,7 @@ from codec import (
     frame_key,
     truth_key,
 )
-from codec.truth import HumanFields, ViewFields
+from codec.truth import HumanFields, ViewFields, truth_from_fields
 from swarm.observation import FrameObservation
 
 log = logging.getLogger("sim_bridge")
@@ -117,11 +117,9 @@ def truth_msg(frame: int, humans: list, future: dict[int, list[int]] | None = No
     """Ground truth of one frame from the world's HumanState list (and the per-robot views
     of ``truth_views``)."""
     return TruthMsg(frame=int(frame), ts=time.time() if ts is None else float(ts),
-                    humans=_truth_humans(human_fields(humans, future)), views=tuple(views))
-
-
-def _truth_humans(humans: list[HumanFields]) -> tuple[TruthHuman, ...]:
-    return tuple(TruthHuman(human=h, pos=p, label=lab, future=f) for h, p, lab, f in humans)
+                    humans=tuple(TruthHuman(human=h, pos=p, label=lab, future=f)
+                                 for h, p, lab, f in human_fields(humans, future)),
+                    views=tuple(views))
 
 
 # Between two robots' frames of one tick (BridgeConfig.frame_gap_ms); at most MAX.
@@ -361,9 +359,7 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
         ts = time.time()
         truth_pub.put(encode_truth(frame=int(wf.frame), ts=ts, humans=humans, views=views))
         if on_truth is not None:
-            on_truth(TruthMsg(frame=int(wf.frame), ts=ts, humans=_truth_humans(humans),
-                              views=tuple(TruthView(robot=r, det=d, human=h)
-                                          for r, d, h in views)))
+            on_truth(truth_from_fields(int(wf.frame), ts, humans, views))
         published += 1
         if saver is not None:
             saver.offer(wf)
