@@ -61,6 +61,12 @@ MAX_DATA_QUEUE = 4000
 # SNAPSHOT_MAX_AGE_S old.
 SNAPSHOT_IDLE_AGE_S = 0.1
 SNAPSHOT_MAX_AGE_S = 0.5
+# Zenoh's own close gives up on its tasks after 10 s; a supervisor kills us after 5 s
+# (peer.launch.Child.stop). Our token is undeclared by then, so the others already saw us
+# leave: waiting longer for the teardown of the links buys nothing.
+CLOSE_WITHIN_S = 2.5
+# A stop slower than this is logged with its times.
+SLOW_STOP_S = 1.0
 
 
 class PeerNode:
@@ -173,6 +179,7 @@ class PeerNode:
             self._loop(session, stop)
             return 0 if eng.events.failed is None else self._output_failed()
         finally:
+            t_stop = time.monotonic()
             links.stop()
             eng.events.defer = False
             eng.events.flush()
@@ -190,7 +197,16 @@ class PeerNode:
                 _quiet(self.ros2.close)
             for pub in self._pubs.values():
                 _quiet(pub.undeclare)
-            _quiet(session.close)
+            t_close = time.monotonic()
+            closed = close_within(session, CLOSE_WITHIN_S)
+            took = time.monotonic() - t_stop
+            if not closed:
+                log.warning("%s: Zenoh's session close still running after %g s; exiting "
+                            "without waiting for it (the others saw the token go %.2f s ago)",
+                            cfg.robot, CLOSE_WITHIN_S, time.monotonic() - t_close)
+            elif took > SLOW_STOP_S:
+                log.info("%s: stopping took %.2f s (session close %.2f s)", cfg.robot, took,
+                         time.monotonic() - t_close)
 
     def _loop(self, session: Any, stop: threading.Event) -> None:
         eng = self.engine
@@ -303,6 +319,15 @@ def _safe_versions(eng: Engine) -> dict[str, Any]:
         return eng.perception.versions()
     except Exception:
         return {}
+
+
+def close_within(session: Any, within_s: float) -> bool:
+    """Close the Zenoh session on a daemon thread and wait at most ``within_s``; True when it
+    finished in time. The call releases the GIL, so the process can exit while it runs."""
+    t = threading.Thread(target=_quiet, args=(session.close,), name="zenoh-close", daemon=True)
+    t.start()
+    t.join(within_s)
+    return not t.is_alive()
 
 
 def _quiet(fn: Any) -> None:

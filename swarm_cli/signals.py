@@ -1,20 +1,34 @@
-"""SIGINT and SIGTERM as a stop request: the long-running commands (peer, sim, watch) poll the
-returned event, finish their loop and close their Zenoh session cleanly."""
+"""SIGINT and SIGTERM as a stop request: the long-running commands (peer, sim, watch, router)
+poll the returned event, finish their loop and close their Zenoh session cleanly.
+
+A process that is still there ``dump_after_s`` after the first signal writes the stack of
+every thread to stderr (``faulthandler``, from a C thread, so it works while Python is stuck
+in a call into Zenoh): a stop that hangs says where, in the log a supervisor keeps, before
+the supervisor's SIGKILL removes the evidence.
+"""
 
 from __future__ import annotations
 
+import faulthandler
 import signal
+import sys
 import threading
 from collections.abc import Callable
 
+# Supervisors (peer.launch.Child.stop) wait 5 s after SIGINT before SIGKILL.
+DUMP_AFTER_S = 3.0
 
-def stop_on_signals(on_signal: Callable[[int], None] | None = None) -> threading.Event:
+
+def stop_on_signals(on_signal: Callable[[int], None] | None = None,
+                    dump_after_s: float | None = DUMP_AFTER_S) -> threading.Event:
     """An event set by SIGINT or SIGTERM (``on_signal(signum)`` runs first, e.g. to log)."""
     stop = threading.Event()
 
     def _stop(signum: int, _frame: object) -> None:
         if on_signal is not None:
             on_signal(signum)
+        if not stop.is_set() and dump_after_s is not None:
+            faulthandler.dump_traceback_later(dump_after_s, exit=False, file=sys.stderr)
         stop.set()
 
     signal.signal(signal.SIGINT, _stop)

@@ -53,8 +53,10 @@ def test_a_second_peer_with_a_running_robot_id_exits_2(bank_path, log_dir):
         finally:
             assert other.stop() == 0
     finally:
-        codes = [p.stop() for p in (first, r1) if p is not None]
-    assert codes == [0, 0]
+        stopped = [p for p in (first, r1) if p is not None]
+        codes = [p.stop() for p in stopped]
+    # A stop that hung shows its stacks (swarm_cli.signals) in the tail of its stderr.
+    assert codes == [0, 0], {p.name: p.stderr_tail(6000) for p in stopped}
 
 
 def test_a_peer_frozen_for_10_s_publishes_nothing_stale_after_it_resumes(bank_path, log_dir):
