@@ -17,13 +17,15 @@ robot's vote on each id. The truth (which worker each detection is) is read only
   consensus of the votes under the robot's id for it names the worker's true station.
 - ``consensus_oracle``: the same episodes with the simulator's ids and exact poses
   (``ids="oracle"``, no pose noise): what perfect association would give.
+- ``naming``: where the names go wrong (:mod:`sim_bridge.association_errors`): the IDF1 the
+  trackers allow (``idf1_tracks``) and the share of detections named by a second id of their
+  worker or by another worker's id, disputed or fleet-wide.
 """
 
 from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
@@ -31,7 +33,9 @@ from typing import Any
 
 import numpy as np
 
+from sim_bridge.association_errors import Event, naming_report
 from sim_bridge.episodes import EpisodeSpec
+from sim_bridge.mot_score import mot_metrics
 from swarm.bundle import ModelBank
 from swarm.consensus import SimpleVote, consensus
 from swarm.runtime import RobotPerception
@@ -80,6 +84,8 @@ class EpisodeScore:
     mot: list[tuple[int, list[int], list[int]]] = field(default_factory=list)
     minted: int = 0
     merged: int = 0
+    # Every named detection, for sim_bridge.association_errors (identify runs only).
+    events: list[Event] = field(default_factory=list)
 
 
 def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool) -> EpisodeScore:
@@ -110,6 +116,9 @@ def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool) -
                 reports.extend(idf.reports)
                 obs_by[r] = idf.obs
                 truth_of[r] = {h: int(det_truth[row]) for h, row in idf.rows.items()}
+                track_of = {t.row: t.id for t in ident[r].tracker.tracks if t.row >= 0}
+                score.events.extend((k, i, truth_of[r][h], h, track_of[row])
+                                    for h, row in idf.rows.items() if truth_of[r][h] >= 0)
             else:
                 obs_by[r] = obs
                 rows = np.flatnonzero(obs.classes == 0)
@@ -154,30 +163,6 @@ def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool) -
     return score
 
 
-def mot_metrics(scores: Sequence[EpisodeScore]) -> dict[str, float]:
-    """IDF1, MOTA and id switches of the episodes' events (py-motmetrics)."""
-    import motmetrics as mm
-
-    acc = mm.MOTAccumulator(auto_id=False)
-    offset = 0
-    for ep, s in enumerate(scores):
-        last = 0
-        for fid, gt, hyp in s.mot:
-            # Pairs: a hypothesis names exactly the detection it was given.
-            d = np.full((len(gt), len(hyp)), np.nan)
-            for j in range(len(gt)):
-                d[j, j] = 0.0
-            # Ids are unique per episode: offset them so episodes never share an id.
-            acc.update([(ep << 32) + g for g in gt], [(ep << 32) + h for h in hyp], d,
-                       frameid=offset + fid)
-            last = max(last, fid)
-        offset += last + 1 + 10_000
-    m = mm.metrics.create().compute(acc, metrics=["idf1", "mota", "num_switches"], name="all")
-    row = m.to_dict("records")[0]
-    return {"idf1": float(row["idf1"]), "mota": float(row["mota"]),
-            "id_switches": int(row["num_switches"])}
-
-
 def _job(args: tuple[ModelBank, EpisodeSpec, int, bool]) -> EpisodeScore:
     bank, spec, seed, identify = args
     return run_episode(bank, spec, seed, identify)
@@ -207,6 +192,8 @@ def evaluate_association(bank: ModelBank, cfg: AssociationEvalConfig) -> list[di
                                          sum(s.cons_total for s in oracle))
         row["ids_minted"] = sum(s.minted for s in assoc)
         row["ids_merged"] = sum(s.merged for s in assoc)
+        # Where the names go wrong (docs/association.md, "Where the names are lost").
+        row["naming"] = naming_report([s.events for s in assoc], cfg.robots)
         row["config"] = asdict(cfg)
         rows.append(row)
     return rows

@@ -312,6 +312,14 @@ def run_association(args: argparse.Namespace) -> int:
         print(f"| {r['scenario']} | {r['idf1']:.3f} | {r['mota']:.3f} | {r['id_switches']} | "
               f"{r['agreement']:.3f} | {_pct(r['consensus'])} | "
               f"{_pct(r['consensus_oracle'])} |")
+    for r in rows:
+        n = r["naming"]
+        print(f"scenario {r['scenario']}: IDF1 {n['idf1_tracks']:.3f} with every track named by "
+              f"its worker (the trackers' bound); detections named by a second id of their "
+              f"worker {_pct(n['second_id_disputed'] + n['second_id_fleet_wide'])} % "
+              f"({_pct(n['second_id_fleet_wide'])} fleet-wide), by another worker's id "
+              f"{_pct(n['other_worker_id_disputed'] + n['other_worker_id_fleet_wide'])} % "
+              f"({_pct(n['other_worker_id_fleet_wide'])} fleet-wide)")
     _write(args, {"rows": rows})
     return 0
 

@@ -19,9 +19,13 @@ reports name the same worker alike:
 4. **Let go.** One id on two workers (a robot adopted it for a worker walking close to the
    one it named, or two tracks swapped where same-dressed workers met): when another robot's
    fresh report of our id X does not fit our track, or is confidently paired with another of
-   our tracks (below), for ``conflict_frames`` frames running, the robot that has carried X
-   for the shorter time (later ``since``; the larger robot id on a tie) gives X up and re-runs
-   step 2 for that track, X excluded for a while.
+   our tracks (below), for ``conflict_frames`` frames running, the robot with the shorter
+   claim on X (later ``since``; the larger robot id on a tie) gives X up and re-runs step 2
+   for that track, X excluded for a while. A claim runs from the frame the track took X or,
+   if later, from the frame it was last found again after coasting ``claim_gap_s`` or
+   longer: a robot whose track lost the worker and picked a detection up again next to a
+   same-dressed one may hold the other worker now, and one that kept it in view yields to
+   it no more.
 5. **Merge.** Two robots that first see a worker in the same frame mint two ids for one
    worker. When another robot's fresh report of id Y is confidently paired with our track of
    id X for ``merge_frames`` frames running, close to it, Y is older than X (born earlier;
@@ -134,6 +138,12 @@ class FleetConfig:
     # and how long the id stays out of that track's reach afterwards.
     conflict_frames: int = 2
     cooldown_frames: int = 20
+    # A track found again after coasting this long restarts its claim (``since``) on its id:
+    # where same-dressed workers meet, its tracker chose between them blind, and in a
+    # conflict the robot that kept the worker in view should win. 0.3 s (two frames missed)
+    # against never: IDF1 0.697 -> 0.789 on 16 same-clothes development episodes
+    # (docs/association.md); 0.2 s 0.775, 0.4 s 0.780, 1 s 0.761.
+    claim_gap_s: float = 0.3
     # Pairing our tracks with another robot's reports (rules 4 and 5): the cost of leaving a
     # track or a report unpaired (nats; a fit costs up to ~15 at the gate, a typical one 2-6).
     pair_miss_nats: float = 10.0
@@ -149,6 +159,8 @@ class FleetConfig:
     def __post_init__(self) -> None:
         if self.dt_s <= 0 or self.memory_s <= 0 or self.merge_frames < 1:
             raise ValueError("dt_s and memory_s must be positive, merge_frames >= 1")
+        if self.claim_gap_s <= 0:
+            raise ValueError(f"claim_gap_s must be positive, got {self.claim_gap_s}")
         if self.pair_miss_nats <= 0 or self.ambiguity_nats < 0:
             raise ValueError("pair_miss_nats must be positive, ambiguity_nats >= 0")
         if self.dormant_frames < 1 or self.revive_s < 0 or self.revive_window_s < 0 or \
@@ -314,6 +326,10 @@ class FleetIds:
         self.held = {k: v for k, v in self.held.items() if k in alive_ids}
         self.since = {k: v for k, v in self.since.items() if k in self.held}
         self._cooldown = {k: f for k, f in self._cooldown.items() if f > frame}
+        regained = round(self.cfg.claim_gap_s / self.cfg.dt_s)
+        for t in matched:  # found again after coasting: the claim restarts (FleetConfig)
+            if t.id in self.since and t.gap_frames >= regained:
+                self.since[t.id] = max(self.since[t.id], frame)
         pairings = self._pairings(frame, matched)
         released = self._release_conflicts(frame, matched, pairings)
         if released:  # the tracks that let go are no longer named: pair the others anew

@@ -79,6 +79,9 @@ class Track:
     row: int = -1  # detection row matched this frame (-1: coasting)
     local: int = -1  # that detection's frame-local id
     meas: PersonMeasurement | None = field(default=None, repr=False)
+    # Frames between its latest detection and the one before (1: seen in consecutive frames;
+    # 0: born this frame). A track found again after coasting may have taken another worker.
+    gap_frames: int = 0
 
     @property
     def xy(self) -> np.ndarray:
@@ -136,6 +139,7 @@ class PersonTracker:
         for ti, mi in pairs:
             t = self.tracks[ti]
             self._correct(t, meas[mi])
+            t.gap_frames = frame - t.last
             t.last, t.hits = frame, t.hits + 1
             matched[mi] = t
         for mi, m in enumerate(meas):

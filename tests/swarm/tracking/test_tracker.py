@@ -39,6 +39,18 @@ def test_a_gap_under_two_seconds_keeps_the_track_a_longer_one_ends_it(gap_frames
     assert (again.id == first.id) is same
 
 
+def test_a_track_knows_how_long_it_coasted_before_its_latest_detection():
+    tr = PersonTracker()
+    (t,) = tr.update(0, [meas(3.0, 3.0)])
+    assert t.gap_frames == 0  # born
+    (t,) = tr.update(1, [meas(3.0, 3.0)])
+    assert t.gap_frames == 1
+    for k in range(2, 6):
+        tr.update(k, [])
+    (t,) = tr.update(6, [meas(3.0, 3.0)])
+    assert t.gap_frames == 5
+
+
 def test_two_workers_apart_are_two_tracks_and_appearance_keeps_them_apart():
     tr = PersonTracker()
     for k in range(10):
@@ -118,6 +130,34 @@ def test_the_younger_claim_lets_an_id_go_when_another_robot_reports_it_elsewhere
         got, _, _ = f.assign(k, [t], [t])
         ids.append(got[0])
     assert ids[0] == 999 and ids[1] != 999 and ids[2] == ids[1]
+
+
+@pytest.mark.parametrize(("gap_frames", "keeps"), [(1, True), (2, True), (3, False), (10, False)])
+def test_a_track_found_again_after_coasting_has_the_shorter_claim(gap_frames, keeps):
+    # We have carried 999 since frame 0, r2 since frame 5, and r2 reports it elsewhere. Our
+    # track was just found again after gap_frames - 1 frames unseen: from 0.3 s of coasting
+    # on, its claim restarts now and it is we who let 999 go.
+    f = FleetIds("r1", FleetConfig(conflict_frames=2, claim_gap_s=0.3))
+    t = _track(1, 3.0, 3.0)
+    t.gap_frames = gap_frames
+    f.held[1], f.since[1] = 999, 0
+    ids, claims = [], []
+    for k in range(6, 9):
+        f.receive([_report("r2", k - 1, 999, 9.0, 9.0, since=5)])
+        got, _, reports = f.assign(k, [t], [t])
+        ids.append(got[0])
+        claims.append(reports[0].since)
+        t.gap_frames = 1  # seen in every frame from then on
+    if keeps:
+        assert ids == [999, 999, 999] and claims == [0, 0, 0]
+    else:
+        assert ids[0] == 999 and claims[0] == 6  # the claim restarted at the regained frame
+        assert ids[1] != 999 and ids[2] == ids[1]
+
+
+def test_fleet_config_refuses_a_claim_gap_that_is_not_positive():
+    with pytest.raises(ValueError, match="claim_gap_s"):
+        FleetConfig(claim_gap_s=0.0)
 
 
 def test_identity_keys_the_frame_by_fleet_ids():
