@@ -6,8 +6,13 @@ and ``--cfg KEY:VALUE`` (VALUE is JSON5). On top of those we shorten the transpo
 that a robot that vanishes without undeclaring its liveliness token (power cut, radio gone)
 leaves the others' membership within a couple of seconds instead of Zenoh's default 10 s.
 
-Precedence, lowest first: Zenoh's defaults, our short lease (only where the config file left
-the lease at Zenoh's default), the config file, the explicit flags, then ``--cfg`` pairs.
+And a put waits up to 20 ms (not Zenoh's 1 ms) for room in a link's send queue before
+Zenoh drops it (``DEFAULT_WAIT_BEFORE_DROP_US``): on a busy host Zenoh's own 1 ms lost
+messages silently, which the robots would read as packet loss nobody injected.
+
+Precedence, lowest first: Zenoh's defaults, our short lease and drop wait (each only where
+the config file left Zenoh's default), the config file, the explicit flags, then ``--cfg``
+pairs.
 """
 
 from __future__ import annotations
@@ -33,6 +38,17 @@ LEASE_KEY = "transport/link/tx/lease"
 _FLAG_OF = {"mode": "--mode", "connect/endpoints": "--connect", "listen/endpoints": "--listen",
             "scouting/multicast/enabled": "--no-multicast-scouting"}
 KEEP_ALIVE_KEY = "transport/link/tx/keep_alive"
+
+# A put (CongestionControl.DROP, Zenoh's default for data) that finds every batch of a link's
+# queue in use waits this long for one and is then dropped, silently, reliable link or not.
+# Zenoh waits 1 ms; on a busy host its send task is often not scheduled within 1 ms, and a
+# burst (a robot's embeddings, then its votes, for every worker) loses its tail: measured
+# on this 2-core machine with two busy processes beside them, one publisher's bursts of 3
+# to 15 peers lost 0.5-5 % (up to 9 % with four); with 20 ms none was lost. Applied where
+# the config file leaves Zenoh's default.
+WAIT_BEFORE_DROP_KEY = "transport/link/tx/queue/congestion_control/drop/wait_before_drop"
+ZENOH_DEFAULT_WAIT_BEFORE_DROP_US = 1_000
+DEFAULT_WAIT_BEFORE_DROP_US = 20_000
 
 
 def add_zenoh_args(parser: argparse.ArgumentParser) -> None:
@@ -130,6 +146,8 @@ def zenoh_config(args: argparse.Namespace) -> Any:
     if get_json(conf, LEASE_KEY) == ZENOH_DEFAULT_LEASE_MS:
         conf.insert_json5(LEASE_KEY, json.dumps(lease))
         conf.insert_json5(KEEP_ALIVE_KEY, json.dumps(DEFAULT_KEEP_ALIVE))
+    if get_json(conf, WAIT_BEFORE_DROP_KEY) == ZENOH_DEFAULT_WAIT_BEFORE_DROP_US:
+        conf.insert_json5(WAIT_BEFORE_DROP_KEY, json.dumps(DEFAULT_WAIT_BEFORE_DROP_US))
     for key, value in config_overrides(args):
         try:
             conf.insert_json5(key, value)

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from peer.launch import LOOP, Child, child_env, free_port, loop_endpoint
+from peer.zenoh_args import DEFAULT_WAIT_BEFORE_DROP_US, WAIT_BEFORE_DROP_KEY
 
 ROOT = Path(__file__).resolve().parents[2]
 PY = sys.executable
@@ -56,6 +57,9 @@ def open_session(connect: str) -> Any:
     conf.insert_json5("scouting/multicast/enabled", json.dumps(False))
     conf.insert_json5("listen/endpoints", json.dumps([endpoint(0)]))
     conf.insert_json5("connect/endpoints", json.dumps([connect]))
+    # As the sim: a burst of frames waits for room in the send queue rather than being
+    # dropped (peer/zenoh_args.py, DEFAULT_WAIT_BEFORE_DROP_US).
+    conf.insert_json5(WAIT_BEFORE_DROP_KEY, json.dumps(DEFAULT_WAIT_BEFORE_DROP_US))
     return zenoh.open(conf)
 
 

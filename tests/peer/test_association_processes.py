@@ -4,6 +4,8 @@ evaluation computes: with every message delivered, the same fleet ids and the sa
 
 from __future__ import annotations
 
+import contextlib
+import json
 import time
 
 import pytest
@@ -88,14 +90,20 @@ def test_tracking_peers_name_and_decide_as_the_in_process_evaluation(tracking_sw
     assert pub.sent == len(frames)
     want = {r: {(f, h) for (rr, f, h) in ref if rr == r} for r in ROBOTS}
     for r in ROBOTS:
-        sw.procs[r].wait_for(
-            lambda ev, r=r: want[r] <= {(e["frame"], e["human"]) for e in ev
-                                        if e["event"] == "decision" and e["_rx"] >= t0}, 15)
+        with contextlib.suppress(TimeoutError):  # the comparison below says what differs
+            sw.procs[r].wait_for(
+                lambda ev, r=r: want[r] <= {(e["frame"], e["human"]) for e in ev
+                                            if e["event"] == "decision" and e["_rx"] >= t0},
+                15)
     for r in ROBOTS:
         got = {(e["frame"], e["human"]): e for e in sw.procs[r].kind("decision")
                if e["_rx"] >= t0}
-        assert set(got) == want[r], r  # the same fleet ids, frame by frame
+        # The same fleet ids, frame by frame.
+        assert set(got) == want[r], (r, "missing", sorted(want[r] - set(got)), "extra",
+                                     sorted(set(got) - want[r]))
         for (f, h) in sorted(want[r]):
             exp, e = ref[r, f, h], got[f, h]
             assert (e["pred"], e["vote"], e["mode"], e["n"]) == (
-                exp["pred"], exp["vote"], exp["mode"], exp["n"]), (r, f, h, e, exp)
+                exp["pred"], exp["vote"], exp["mode"], exp["n"]), json.dumps(
+                    {"robot": r, "frame": f, "human": h, "peer": e, "in_process": exp},
+                    default=str)

@@ -57,6 +57,18 @@ def test_zenoh_config_applies_short_lease_and_flags():
         zenoh_config(_parse(["--cfg", "no/such/key:1"]))
 
 
+def test_zenoh_config_waits_20_ms_before_dropping_unless_the_file_says_otherwise(tmp_path):
+    from peer.zenoh_args import WAIT_BEFORE_DROP_KEY, get_json, zenoh_config
+
+    assert get_json(zenoh_config(_parse([])), WAIT_BEFORE_DROP_KEY) == 20_000
+    conf = zenoh_config(_parse(["--cfg", f"{WAIT_BEFORE_DROP_KEY}:3000"]))
+    assert get_json(conf, WAIT_BEFORE_DROP_KEY) == 3000
+    f = tmp_path / "z.json5"
+    f.write_text("{transport: {link: {tx: {queue: {congestion_control: "
+                 "{drop: {wait_before_drop: 500}}}}}}}")
+    assert get_json(zenoh_config(_parse(["--config", str(f)])), WAIT_BEFORE_DROP_KEY) == 500
+
+
 @pytest.mark.parametrize("bad", ["nocolon", ":1", "key:"])
 def test_bad_cfg_pair(bad):
     with pytest.raises(ValueError):
