@@ -6,11 +6,11 @@ and ``--cfg KEY:VALUE`` (VALUE is JSON5). On top of those we shorten the transpo
 that a robot that vanishes without undeclaring its liveliness token (power cut, radio gone)
 leaves the others' membership within a couple of seconds instead of Zenoh's default 10 s.
 
-And a put waits up to 20 ms (not Zenoh's 1 ms) for room in a link's send queue before
-Zenoh drops it (``DEFAULT_WAIT_BEFORE_DROP_US``): on a busy host Zenoh's own 1 ms lost
-messages silently, which the robots would read as packet loss nobody injected.
+And a link's send queue holds 16 batches of data, not Zenoh's 2 (``DEFAULT_DATA_QUEUE``):
+with 2, a burst of puts on a busy host found them busy and Zenoh dropped the rest, silently,
+which the robots would read as packet loss nobody injected.
 
-Precedence, lowest first: Zenoh's defaults, our short lease and drop wait (each only where
+Precedence, lowest first: Zenoh's defaults, our short lease and send queue (each only where
 the config file left Zenoh's default), the config file, the explicit flags, then ``--cfg``
 pairs.
 """
@@ -40,15 +40,17 @@ _FLAG_OF = {"mode": "--mode", "connect/endpoints": "--connect", "listen/endpoint
 KEEP_ALIVE_KEY = "transport/link/tx/keep_alive"
 
 # A put (CongestionControl.DROP, Zenoh's default for data) that finds every batch of a link's
-# queue in use waits this long for one and is then dropped, silently, reliable link or not.
-# Zenoh waits 1 ms; on a busy host its send task is often not scheduled within 1 ms, and a
-# burst (a robot's embeddings, then its votes, for every worker) loses its tail: measured
-# on this 2-core machine with two busy processes beside them, one publisher's bursts of 3
-# to 15 peers lost 0.5-5 % (up to 9 % with four); with 20 ms none was lost. Applied where
+# send queue in use waits 1 ms for one and is then dropped, silently, reliable link or not.
+# Zenoh gives the data priority 2 batches; with express puts a robot's burst (its seen, then
+# its embeddings and votes for every worker) takes one batch each, and on a busy host Zenoh's
+# send task is often not scheduled within 1 ms: the burst loses its tail. Measured on this
+# 2-core machine with two busy processes beside them: one publisher's bursts of 3 to 15 peers
+# lost 0.5-5 % (up to 9 % with four) with 2 batches, none with 16 (nor with a 20 ms wait,
+# which instead blocks the robot's loop: `late` rose in the 16-robot fleet). Applied where
 # the config file leaves Zenoh's default.
-WAIT_BEFORE_DROP_KEY = "transport/link/tx/queue/congestion_control/drop/wait_before_drop"
-ZENOH_DEFAULT_WAIT_BEFORE_DROP_US = 1_000
-DEFAULT_WAIT_BEFORE_DROP_US = 20_000
+DATA_QUEUE_KEY = "transport/link/tx/queue/size/data"
+ZENOH_DEFAULT_DATA_QUEUE = 2
+DEFAULT_DATA_QUEUE = 16
 
 
 def add_zenoh_args(parser: argparse.ArgumentParser) -> None:
@@ -146,8 +148,8 @@ def zenoh_config(args: argparse.Namespace) -> Any:
     if get_json(conf, LEASE_KEY) == ZENOH_DEFAULT_LEASE_MS:
         conf.insert_json5(LEASE_KEY, json.dumps(lease))
         conf.insert_json5(KEEP_ALIVE_KEY, json.dumps(DEFAULT_KEEP_ALIVE))
-    if get_json(conf, WAIT_BEFORE_DROP_KEY) == ZENOH_DEFAULT_WAIT_BEFORE_DROP_US:
-        conf.insert_json5(WAIT_BEFORE_DROP_KEY, json.dumps(DEFAULT_WAIT_BEFORE_DROP_US))
+    if get_json(conf, DATA_QUEUE_KEY) == ZENOH_DEFAULT_DATA_QUEUE:
+        conf.insert_json5(DATA_QUEUE_KEY, json.dumps(DEFAULT_DATA_QUEUE))
     for key, value in config_overrides(args):
         try:
             conf.insert_json5(key, value)

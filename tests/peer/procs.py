@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from peer.launch import LOOP, Child, child_env, free_port, loop_endpoint
-from peer.zenoh_args import DEFAULT_WAIT_BEFORE_DROP_US, WAIT_BEFORE_DROP_KEY
+from peer.zenoh_args import DATA_QUEUE_KEY, DEFAULT_DATA_QUEUE
 
 ROOT = Path(__file__).resolve().parents[2]
 PY = sys.executable
@@ -57,9 +57,9 @@ def open_session(connect: str) -> Any:
     conf.insert_json5("scouting/multicast/enabled", json.dumps(False))
     conf.insert_json5("listen/endpoints", json.dumps([endpoint(0)]))
     conf.insert_json5("connect/endpoints", json.dumps([connect]))
-    # As the sim: a burst of frames waits for room in the send queue rather than being
-    # dropped (peer/zenoh_args.py, DEFAULT_WAIT_BEFORE_DROP_US).
-    conf.insert_json5(WAIT_BEFORE_DROP_KEY, json.dumps(DEFAULT_WAIT_BEFORE_DROP_US))
+    # As the sim: room in the send queue for a burst of frames (peer/zenoh_args.py,
+    # DEFAULT_DATA_QUEUE), or Zenoh drops some on a busy host.
+    conf.insert_json5(DATA_QUEUE_KEY, json.dumps(DEFAULT_DATA_QUEUE))
     return zenoh.open(conf)
 
 

@@ -57,16 +57,15 @@ def test_zenoh_config_applies_short_lease_and_flags():
         zenoh_config(_parse(["--cfg", "no/such/key:1"]))
 
 
-def test_zenoh_config_waits_20_ms_before_dropping_unless_the_file_says_otherwise(tmp_path):
-    from peer.zenoh_args import WAIT_BEFORE_DROP_KEY, get_json, zenoh_config
+def test_zenoh_config_queues_16_data_batches_unless_the_file_says_otherwise(tmp_path):
+    from peer.zenoh_args import DATA_QUEUE_KEY, get_json, zenoh_config
 
-    assert get_json(zenoh_config(_parse([])), WAIT_BEFORE_DROP_KEY) == 20_000
-    conf = zenoh_config(_parse(["--cfg", f"{WAIT_BEFORE_DROP_KEY}:3000"]))
-    assert get_json(conf, WAIT_BEFORE_DROP_KEY) == 3000
+    assert get_json(zenoh_config(_parse([])), DATA_QUEUE_KEY) == 16
+    conf = zenoh_config(_parse(["--cfg", f"{DATA_QUEUE_KEY}:4"]))
+    assert get_json(conf, DATA_QUEUE_KEY) == 4
     f = tmp_path / "z.json5"
-    f.write_text("{transport: {link: {tx: {queue: {congestion_control: "
-                 "{drop: {wait_before_drop: 500}}}}}}}")
-    assert get_json(zenoh_config(_parse(["--config", str(f)])), WAIT_BEFORE_DROP_KEY) == 500
+    f.write_text("{transport: {link: {tx: {queue: {size: {data: 3}}}}}}")
+    assert get_json(zenoh_config(_parse(["--config", str(f)])), DATA_QUEUE_KEY) == 3
 
 
 @pytest.mark.parametrize("bad", ["nocolon", ":1", "key:"])
