@@ -79,18 +79,23 @@ def check_unit(value: object, where: str) -> float:
 
 def is_id(value: object) -> bool:
     """True for a str matching ID_PATTERN (what check_id accepts)."""
-    return isinstance(value, str) and _ID.fullmatch(value) is not None
+    if not isinstance(value, str):
+        return False
+    if value in _GOOD_IDS:
+        return True
+    if _ID.fullmatch(value) is None:
+        return False
+    if len(_GOOD_IDS) < _GOOD_IDS_MAX:
+        _GOOD_IDS.add(value)
+    return True
 
 
 def check_id(value: object, where: str) -> str:
     """A robot id (or fleet name) matching ID_PATTERN."""
     if not isinstance(value, str):
         raise fail("schema", where, f"expected str, got {type(value).__name__}")
-    if value not in _GOOD_IDS:
-        if _ID.fullmatch(value) is None:
-            raise fail("range", where, f"expected an id matching {ID_PATTERN}, got {value!r}")
-        if len(_GOOD_IDS) < _GOOD_IDS_MAX:
-            _GOOD_IDS.add(value)
+    if not is_id(value):
+        raise fail("range", where, f"expected an id matching {ID_PATTERN}, got {value!r}")
     return value
 
 

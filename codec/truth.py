@@ -185,10 +185,13 @@ def encode_truth(*, frame: int, ts: float, humans: Sequence[HumanFields],
 def truth_from_fields(frame: int, ts: float, humans: Sequence[HumanFields],
                       views: Sequence[ViewFields] = ()) -> TruthMsg:
     """The validated TruthMsg of ``encode_truth``'s fields."""
-    return TruthMsg(frame=frame, ts=ts,
-                    humans=tuple(TruthHuman(human=h, pos=p, label=lab, future=f)
-                                 for h, p, lab, f in humans),
+    return TruthMsg(frame=frame, ts=ts, humans=truth_humans(humans),
                     views=tuple(TruthView(robot=r, det=d, human=h) for r, d, h in views))
+
+
+def truth_humans(humans: Sequence[HumanFields]) -> tuple[TruthHuman, ...]:
+    """The validated TruthHumans of ``encode_truth``'s per-human fields."""
+    return tuple(TruthHuman(human=h, pos=p, label=lab, future=f) for h, p, lab, f in humans)
 
 
 def _ints(a: object, lo: int, hi: int, max_len: int) -> bool:

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from sim_bridge.bridge import BridgeConfig, run_bridge
+from swarm.bench import percentiles_us
 
 # Ticks before timing starts (the lookahead buffer is filled before the first one anyway).
 WARMUP_TICKS = 5
@@ -50,11 +51,6 @@ class _NoWait(threading.Event):
         return self.is_set()
 
 
-def _stats(us: np.ndarray) -> dict[str, float]:
-    return {"p50": float(np.percentile(us, 50)), "p99": float(np.percentile(us, 99)),
-            "mean": float(us.mean())}
-
-
 def bench_tick(frames: int = 100, robots: int = 16, humans: int = 3, scenario: int = 3,
                seed: int = 0) -> dict[str, Any]:
     """Microseconds per tick of ``robots`` robots and ``humans`` workers (default detector,
@@ -71,9 +67,9 @@ def bench_tick(frames: int = 100, robots: int = 16, humans: int = 3, scenario: i
     session = _CountingSession()
     ticks = run_bridge(session, cfg, _NoWait(), on_frame=on_frame)
     # Tick k's time: from the end of tick k - 1 to the end of tick k.
-    cpu_us = np.diff(cpu)[WARMUP_TICKS - 1:] * 1e6
-    wall_us = np.diff(wall)[WARMUP_TICKS - 1:] * 1e6
-    return {**_stats(cpu_us), "wall_us": _stats(wall_us), "ticks": len(cpu_us),
+    cpu_s = np.diff(cpu)[WARMUP_TICKS - 1:].tolist()
+    wall_s = np.diff(wall)[WARMUP_TICKS - 1:].tolist()
+    return {**percentiles_us(cpu_s), "wall_us": percentiles_us(wall_s), "ticks": len(cpu_s),
             "robots": robots, "humans": humans, "scenario": scenario,
             "payload_bytes_per_tick": sum(session.sizes) / ticks,
             "tick_budget_us": TICK_BUDGET_US}

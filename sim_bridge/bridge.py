@@ -29,7 +29,6 @@ import numpy as np
 
 from codec import (
     FrameMsg,
-    TruthHuman,
     TruthMsg,
     TruthView,
     alive_sub,
@@ -38,7 +37,7 @@ from codec import (
     frame_key,
     truth_key,
 )
-from codec.truth import HumanFields, ViewFields, truth_from_fields
+from codec.truth import HumanFields, ViewFields, truth_from_fields, truth_humans
 from swarm.observation import FrameObservation
 
 log = logging.getLogger("sim_bridge")
@@ -117,9 +116,7 @@ def truth_msg(frame: int, humans: list, future: dict[int, list[int]] | None = No
     """Ground truth of one frame from the world's HumanState list (and the per-robot views
     of ``truth_views``)."""
     return TruthMsg(frame=int(frame), ts=time.time() if ts is None else float(ts),
-                    humans=tuple(TruthHuman(human=h, pos=p, label=lab, future=f)
-                                 for h, p, lab, f in human_fields(humans, future)),
-                    views=tuple(views))
+                    humans=truth_humans(human_fields(humans, future)), views=tuple(views))
 
 
 # Between two robots' frames of one tick (BridgeConfig.frame_gap_ms); at most MAX.

@@ -190,13 +190,7 @@ class GeometricDetector:
         r, k = len(poses), len(humans)
         vis_frac = seen.reshape(r, k, _BODY_POINTS).mean(axis=2)
         front = depth.reshape(r, k, _BODY_POINTS) > 0.3
-        uvb = uv.reshape(r, k, _BODY_POINTS, 2)
-        # _box_from_uv of each camera's view of each worker at once.
-        limit = np.array([cam.width_px - 1, cam.height_px - 1], dtype=np.float64)
-        lo = np.clip(np.where(front[..., None], uvb, np.inf).min(axis=2), 0, limit)
-        hi = np.clip(np.where(front[..., None], uvb, -np.inf).max(axis=2), 0, limit)
-        boxed = front.any(axis=2) & (hi[..., 0] - lo[..., 0] >= 2) & (hi[..., 1] - lo[..., 1] >= 2)
-        boxes = np.concatenate([lo, hi], axis=-1)
+        boxes, boxed = _boxes_from_uv(uv.reshape(r, k, _BODY_POINTS, 2), front, cam)
         xy = np.array([h.xy for h in humans], dtype=np.float64).reshape(k, 2)
         dist = np.hypot(xy[:, 0] - poses[:, 0, None], xy[:, 1] - poses[:, 1, None])
         # People are the class a detector is best at, even half hidden.
@@ -316,30 +310,22 @@ def _in_view(uv: np.ndarray, depth: np.ndarray, cam: CameraModel) -> np.ndarray:
                 (uv[..., 0] < cam.width_px) & (uv[..., 1] >= 0) & (uv[..., 1] < cam.height_px))
 
 
-def _box_from_uv(uv: np.ndarray, cam: CameraModel) -> np.ndarray | None:
-    """The box of one thing's projected points in front of the camera (None: none, or under
-    2 px): the definition the vectorised boxes (``_boxes_from_corners``, the workers' boxes
-    in ``_human_odds``) are held to by the tests."""
-    if len(uv) == 0:
-        return None
-    x1, y1 = np.nanmin(uv, axis=0).tolist()
-    x2, y2 = np.nanmax(uv, axis=0).tolist()
-    x1, x2 = scalar.clip(x1, 0, cam.width_px - 1), scalar.clip(x2, 0, cam.width_px - 1)
-    y1, y2 = scalar.clip(y1, 0, cam.height_px - 1), scalar.clip(y2, 0, cam.height_px - 1)
-    if x2 - x1 < 2 or y2 - y1 < 2:
-        return None
-    return np.array([x1, y1, x2, y2], dtype=np.float64)
-
-
 def _boxes_from_corners(corners: np.ndarray, pose: np.ndarray, cam: CameraModel
                         ) -> tuple[np.ndarray, np.ndarray]:
-    """``_box_from_uv`` of many objects at once: (K, C, 3) corners -> (K, 4) boxes and (K,)
+    """The boxes of many objects at once: (K, C, 3) corners -> (K, 4) boxes and (K,)
     whether each has one (corners in front of the camera spanning at least 2 px); from R
     poses (R, 3) at once: (R, K, 4) and (R, K)."""
     k, c, _ = corners.shape
     uv, d = project(corners.reshape(-1, 3), pose, cam)
     lead = uv.shape[:-2]
-    uv, front = uv.reshape(*lead, k, c, 2), (d > 0.3).reshape(*lead, k, c)
+    return _boxes_from_uv(uv.reshape(*lead, k, c, 2), (d > 0.3).reshape(*lead, k, c), cam)
+
+
+def _boxes_from_uv(uv: np.ndarray, front: np.ndarray, cam: CameraModel
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The boxes of things from their points' pixels (..., C, 2) and whether each point is in
+    front of the camera (..., C): (..., 4) boxes, clipped to the image, and (...,) whether a
+    thing has one (points in front spanning at least 2 px each way)."""
     lo = np.where(front[..., None], uv, np.inf).min(axis=-2)
     hi = np.where(front[..., None], uv, -np.inf).max(axis=-2)
     limit = np.array([cam.width_px - 1, cam.height_px - 1], dtype=np.float64)

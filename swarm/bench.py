@@ -10,15 +10,18 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from swarm.bundle import ModelBank
 from swarm.consensus import SimpleVote, consensus
 from swarm.extractors import get_extractor
 from swarm.graph import build_graphs
 from swarm.nn.numpy_forward import NumpyGCN, NumpyWindowGRU, softmax
 from swarm.observation import FrameObservation
+
+if TYPE_CHECKING:  # the bank itself holds torch tensors: its module imports torch
+    from swarm.bundle import ModelBank
 
 
 def percentiles_us(samples_s: list[float]) -> dict[str, float]:

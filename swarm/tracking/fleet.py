@@ -93,7 +93,8 @@ class TrackReport:
 
     xy, vel (2,) float64, world frame (m, m/s); std_m position std (m); app (3,) mean RGB;
     born: the frame at which the fleet id ``human`` was minted; since: the frame from which
-    the reporting robot's track has carried that id.
+    the reporting robot's claim on that id runs (rule 4: when its track took the id, or when
+    the track was last found again after coasting).
     """
 
     robot: str

@@ -23,8 +23,8 @@ from sim_bridge.bridge import (
     truth_views,
 )
 from sim_bridge.occlusion import Occluders, line_of_sight
-from sim_bridge.world import World
 from tests.peer.fakes import RecordingSession
+from tests.sim_bridge.worlds import stepped_world
 
 TS = 1_766_000_000.25
 
@@ -99,10 +99,7 @@ def test_line_of_sight_is_the_dense_ray_cast(seed):
 
 
 def test_line_of_sight_on_the_worlds_own_scenes():
-    world = World(3, num_robots=16, num_humans=3)
-    world.reset(seed=3)
-    for _ in range(5):
-        world.step()
+    world, _ = stepped_world(seed=3, steps=5)
     states = world._last_states
     dynamic = Occluders.from_polygons(
         [r.footprint() for r in world.robots],

@@ -1,15 +1,31 @@
 import numpy as np
 
+from sim_bridge import scalar
 from sim_bridge.detector import (
     _BODY_POINTS,
     DetectorConfig,
-    _box_from_uv,
     _boxes_from_corners,
     project,
     visibility_ratio,
 )
 from sim_bridge.world import World
 from swarm.classes import NUM_KEYPOINTS, ObjectClass
+from swarm.observation import CameraModel
+from tests.sim_bridge.worlds import stepped_world
+
+
+def _box_from_uv(uv: np.ndarray, cam: CameraModel) -> np.ndarray | None:
+    """The box of one thing's projected points in front of the camera (None: none, or under
+    2 px), one thing at a time: the definition the detector's vectorised boxes are held to."""
+    if len(uv) == 0:
+        return None
+    x1, y1 = np.nanmin(uv, axis=0).tolist()
+    x2, y2 = np.nanmax(uv, axis=0).tolist()
+    x1, x2 = scalar.clip(x1, 0, cam.width_px - 1), scalar.clip(x2, 0, cam.width_px - 1)
+    y1, y2 = scalar.clip(y1, 0, cam.height_px - 1), scalar.clip(y2, 0, cam.height_px - 1)
+    if x2 - x1 < 2 or y2 - y1 < 2:
+        return None
+    return np.array([x1, y1, x2, y2], dtype=np.float64)
 
 
 def _observations(quality: float = 1.0, frames: int = 200):
@@ -80,10 +96,7 @@ def test_all_cameras_at_once_detect_what_each_camera_alone_does():
     # camera's observation must be exactly the one it gets alone (same draws, same bytes).
     import copy
 
-    w = World(3, num_robots=16, num_humans=3)
-    w.reset(seed=5)
-    for _ in range(8):
-        wf = w.step()
+    w, wf = stepped_world(seed=5, steps=8)
     cams = [(r.id, r.pose, r.camera, copy.deepcopy(w.det_rngs[i]), 2000 + i)
             for i, r in enumerate(w.robots)]
     occ = w.static_occluders  # any occluder set: both calls see the same one
@@ -104,10 +117,7 @@ def test_all_cameras_at_once_detect_what_each_camera_alone_does():
 
 
 def test_worker_boxes_of_all_cameras_equal_the_boxes_one_by_one():
-    w = World(3, num_robots=16, num_humans=3)
-    w.reset(seed=2)
-    for _ in range(5):
-        w.step()
+    w, _ = stepped_world(seed=2, steps=5)
     states = w._last_states
     det = w.detector
     poses = np.array([r.pose for r in w.robots])
