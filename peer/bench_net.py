@@ -114,9 +114,14 @@ def echo_main(argv: list[str]) -> int:
     p.add_argument("--fleet", default="default")
     a = p.parse_args(argv)
     stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
     q: queue.SimpleQueue = queue.SimpleQueue()
+
+    def _stop(*_: object) -> None:
+        stop.set()
+        q.put(None)  # wakes the get below (peer/inbox.py: a signal can leave it waiting)
+
+    signal.signal(signal.SIGINT, _stop)
+    signal.signal(signal.SIGTERM, _stop)
     session = _open(a.connect, "tcp/127.0.0.1:0")
     try:
         pub = session.declare_publisher(PONG_KEY.format(fleet=a.fleet), express=True)
@@ -128,7 +133,8 @@ def echo_main(argv: list[str]) -> int:
                 b = q.get(timeout=0.1)
             except queue.Empty:
                 continue
-            pub.put(b)
+            if b is not None:
+                pub.put(b)
         sub.undeclare()
         pub.undeclare()
     finally:

@@ -10,6 +10,12 @@ brings some 50 samples: one wake-up takes them all.
 
 ``queue.SimpleQueue`` is the whole mechanism: its put, get and qsize are C calls that never
 block a callback.
+
+A stop request must call ``wake()``: CPython 3.11's ``SimpleQueue.get(timeout=...)``, when a
+signal handler interrupts it and runs past the timeout, waits again with a negative timeout,
+which means *forever* (``threading.Lock.acquire`` checks for this, the queue does not). A
+peer whose SIGINT landed in that window hung until its supervisor's SIGKILL, once the sim
+and the others had gone quiet (found in CI: the peers' stack dumps, both in ``take``).
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import queue
 from typing import Any
 
 DATA = "data"
+WAKE = "wake"
 
 
 class Inbox:
@@ -29,6 +36,10 @@ class Inbox:
     def put(self, item: tuple[Any, ...]) -> None:
         """A control item: always taken."""
         self._q.put(item)
+
+    def wake(self) -> None:
+        """A control item that carries nothing: ``take`` returns at once (see the top)."""
+        self._q.put((WAKE, None, None))
 
     def put_data(self, item: tuple[Any, ...]) -> bool:
         """A data item (its first field DATA); False when the queue is full (shed)."""

@@ -208,6 +208,10 @@ class PeerNode:
                 log.info("%s: stopping took %.2f s (session close %.2f s)", cfg.robot, took,
                          time.monotonic() - t_close)
 
+    def wake(self) -> None:
+        """Call after setting the stop event from a signal handler (peer/inbox.py says why)."""
+        self.inbox.wake()
+
     def _loop(self, session: Any, stop: threading.Event) -> None:
         eng = self.engine
         every = self.cfg.summary_every_s

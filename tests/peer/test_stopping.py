@@ -69,3 +69,37 @@ def test_a_stop_that_hangs_dumps_every_threads_stack():
             p.communicate(timeout=10)
     assert "most recent call first" in err, err
     assert "stuck_in_cleanup" in err, err
+
+
+def test_a_slow_stop_signal_still_ends_a_loop_blocked_in_the_inbox():
+    # CPython 3.11's SimpleQueue.get(timeout) waits forever when a signal handler that ran
+    # inside it outlived the timeout (peer/inbox.py). The peer's handler wakes the inbox as
+    # cmd_peer wires it; here the handler is made slow on purpose, so the window is hit.
+    code = textwrap.dedent("""
+        import time
+        from peer.inbox import Inbox
+        from swarm_cli.signals import stop_on_signals
+        inbox = Inbox(10)
+        def slow_then_wake(_signum):
+            t = time.monotonic()
+            while time.monotonic() - t < 0.05:
+                pass
+            inbox.wake()
+        stop = stop_on_signals(slow_then_wake, dump_after_s=None)
+        print("ready", flush=True)
+        while not stop.is_set():
+            inbox.take(0.01)
+        print("stopped", flush=True)
+    """)
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=child_env(ROOT), cwd=str(ROOT))
+    try:
+        assert p.stdout.readline().strip() == "ready"
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=20)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.communicate(timeout=10)
+    assert p.returncode == 0, err
+    assert out.strip() == "stopped"
