@@ -104,7 +104,7 @@ class Child:
 
     def __init__(self, name: str, argv: list[str], on_event: Callable[[str, dict], None] | None,
                  log_dir: Path, env: dict[str, str] | None = None, *, cwd: Path | None = None,
-                 unique_log: bool = False, stamp_rx: bool = False) -> None:
+                 unique_log: bool = False, stamp_rx: bool = False, nice: int = 0) -> None:
         self.name = name
         self.argv = argv
         stem = f"{name}-{int(time.time() * 1000)}" if unique_log else name
@@ -114,6 +114,12 @@ class Child:
         self.p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=self._err, text=True,
                                   env=env, cwd=None if cwd is None else str(cwd))
         self.pid = self.p.pid
+        if nice > 0:
+            # Set before the child's interpreter is up, so every thread it starts inherits it
+            # (Linux's nice value is per thread). Raising one's own children's is unprivileged.
+            with contextlib.suppress(OSError):
+                os.setpriority(os.PRIO_PROCESS, self.pid,
+                               os.getpriority(os.PRIO_PROCESS, 0) + nice)
         self.t_start = time.time()  # unix time it was started (for its age)
         self._interrupted = False
         self.on_event = on_event
@@ -258,6 +264,13 @@ class SwarmSpec:
     sim_args: list[str] = field(default_factory=list)
     # A fleet folder (swarm fleet init): every process joins as its member, over mutual TLS.
     secure: str | None = None
+    # The robot peers run this much nicer than the sim: the sim is the cameras' clock, and a
+    # real camera does not slow down because its robot is busy. With equal priorities a
+    # fleet that saturates the host slowed the sim itself (16 robots on 2 cores: 3-8 Hz
+    # instead of 10), so every figure of the run was at a rate nobody asked for; at nice 5
+    # the sim still fell to 8 Hz there, at 10 it kept 10 Hz. Only matters when the host is
+    # saturated: the robots then fall behind (`late`), not the cameras.
+    peer_nice: int = 10
 
     @property
     def robot_ids(self) -> list[str]:
@@ -324,7 +337,7 @@ class LocalSwarm:
         """Start ``robot``'s peer; ``log_name`` (default the robot id) names its stderr file
         and is the name ``on_event`` gets."""
         c = Child(log_name or robot, self.peer_argv(robot), self.on_event, self.log_dir,
-                  self.env)
+                  self.env, nice=self.spec.peer_nice)
         self.peers[robot] = c
         return c
 

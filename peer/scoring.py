@@ -213,6 +213,39 @@ def timeliness(robots: list[str], events: dict[str, list[dict[str, Any]]],
     }
 
 
+def sim_rate(frame_ts: dict[int, float], target_hz: float) -> dict[str, Any]:
+    """``sim_rate_hz``: the frame rate the sim achieved over the run (frames per second between
+    its first and last truth message) beside its clock's. A saturated host slows the sim down
+    rather than skipping frames, and every figure of the run is then at the achieved rate."""
+    ts = sorted(frame_ts.values())
+    span = ts[-1] - ts[0] if len(ts) > 1 else 0.0
+    achieved = round((len(ts) - 1) / span, 2) if span > 0 else None
+    return {"sim_rate_hz": {"target": target_hz, "achieved": achieved}}
+
+
+# A run with more late robot-frames than this gets a note under its table.
+LATE_NOTE_SHARE = 0.10
+
+
+def rate_warning(summary: dict[str, Any], share: float = 0.95) -> str | None:
+    """A line for a run whose sim fell behind its clock (below ``share`` of it), or whose
+    robots did (``late`` above LATE_NOTE_SHARE); None for a run that kept up."""
+    rate = summary.get("sim_rate_hz") or {}
+    target, achieved = rate.get("target"), rate.get("achieved")
+    if target and achieved is not None and achieved < share * target:
+        return (f"the sim fell behind its {target:g} Hz clock ({achieved:g} Hz over the run): "
+                "this host could not carry the fleet at that rate, so the latency and `late` "
+                f"figures are at {achieved:g} Hz (a smaller fleet, a slower --rate or more "
+                "cores)")
+    late = (summary.get("late") or {}).get("share")
+    if late is not None and late > LATE_NOTE_SHARE:
+        clock = f" at {target:g} Hz" if target else ""
+        return (f"{late:.0%} of the robots' frames were late (decided after their next frame "
+                f"came, or dropped as too old): this host cannot carry the fleet{clock} (a "
+                "smaller fleet, a slower --rate or more cores)")
+    return None
+
+
 def format_table(summary: dict[str, Any]) -> str:
     rows = summary["robots"]
     modes = sorted({m for r in rows for m in r["mode_frames"]},
@@ -243,4 +276,10 @@ def format_table(summary: dict[str, Any]) -> str:
         f"({fv['mode']} on {f(fv['share_in_mode'])})  "
         f"latency p50 {f(summary['latency_ms']['p50'])} ms p99 "
         f"{f(summary['latency_ms']['p99'])} ms")
+    rate = summary.get("sim_rate_hz")
+    if rate and rate.get("achieved") is not None:
+        lines[-1] += f"  sim {rate['achieved']:g} of {rate['target']:g} Hz"
+    warning = rate_warning(summary)
+    if warning:
+        lines.append(f"note: {warning}")
     return "\n".join(lines)

@@ -147,7 +147,7 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
          secure: str | None, world: WorldOptions) -> int:
     from peer.launch import LocalSwarm
     from peer.logs import format_mode_line
-    from peer.scoring import summarize
+    from peer.scoring import sim_rate, summarize
 
     spec = swarm_spec(args, cam, weights, world)
     spec.secure = secure
@@ -205,7 +205,7 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
             session.close()
         signal.signal(signal.SIGINT, old_int)
         signal.signal(signal.SIGTERM, old_term)
-    truth, views = decode_truths(truth_raw)
+    truth, views, stamps = decode_truths(truth_raw)
     events = {r: list(c.events) for r, c in swarm.peers.items()}
     if args.log_dir:
         write_peer_logs(args.log_dir, events)
@@ -220,19 +220,22 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
                                "same_clothes": world.same_clothes,
                                "ros2": args.ros2_input if args.ros2 else None,
                                "exit_codes": codes,
+                               **sim_rate(stamps, args.rate),
                                **memory_summary(spec.robot_ids, memory),
                                "logs": str(swarm.log_dir)})
     return report(summary, args.json, codes, swarm.log_dir)
 
 
 def decode_truths(raw: list[bytes]) -> tuple[dict[int, dict[int, int]],
-                                              dict[int, dict[str, dict[int, int]]]]:
-    """The sim's truth messages (scoring only): frame -> worker -> label, and frame -> robot
-    -> detection row -> worker. Undecodable ones are skipped."""
+                                              dict[int, dict[str, dict[int, int]]],
+                                              dict[int, float]]:
+    """The sim's truth messages (scoring only): frame -> worker -> label, frame -> robot ->
+    detection row -> worker, and frame -> its truth's ts. Undecodable ones are skipped."""
     from codec import CodecError, decode_truth
 
     truth: dict[int, dict[int, int]] = {}
     views: dict[int, dict[str, dict[int, int]]] = {}
+    stamps: dict[int, float] = {}
     for payload in list(raw):
         try:
             m = decode_truth(payload)
@@ -241,7 +244,8 @@ def decode_truths(raw: list[bytes]) -> tuple[dict[int, dict[int, int]],
         truth[m.frame] = {h.human: h.label for h in m.humans}
         views[m.frame] = {v.robot: dict(zip(v.det.tolist(), v.human.tolist(), strict=True))
                           for v in m.views}
-    return truth, views
+        stamps[m.frame] = m.ts
+    return truth, views, stamps
 
 
 def write_peer_logs(log_dir: Path, events: dict[str, list[dict]]) -> None:

@@ -14,7 +14,7 @@ import pytest
 
 from codec import decode_frame, decode_truth, encode
 from peer.frames import observation_from_msg
-from peer.scoring import format_table, summarize
+from peer.scoring import format_table, sim_rate, summarize
 from sim_bridge.bridge import FrameSource, frame_msg, truth_msg
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -89,6 +89,40 @@ def test_scoring_of_a_tiny_run():
     assert s["agreement"] == pytest.approx(0.5, abs=1e-3)  # frame 0 agrees, frame 1 does not
     assert s["consensus_acc"] == pytest.approx(4 / 5, abs=1e-3)
     assert "r1" in format_table(s)
+
+
+def test_a_run_whose_sim_fell_behind_its_clock_says_so():
+    truth = {0: {1: 2}, 1: {1: 2}, 2: {1: 3}}
+    events = {"r1": [_dec("r1", f, 2, True, vote=2) for f in range(3)]}
+    on_time = summarize(["r1"], events, truth, drop=0.0, seconds=0.3,
+                        extra=sim_rate({0: 100.0, 1: 100.1, 2: 100.2}, 10.0))
+    assert on_time["sim_rate_hz"] == {"target": 10.0, "achieved": 10.0}
+    assert "sim 10 of 10 Hz" in format_table(on_time)
+    assert "fell behind" not in format_table(on_time)
+    # The same three frames over a second: a saturated host slowed the sim to 2 Hz.
+    slow = summarize(["r1"], events, truth, drop=0.0, seconds=0.3,
+                     extra=sim_rate({0: 100.0, 2: 101.0, 1: 100.5}, 10.0))
+    assert slow["sim_rate_hz"]["achieved"] == 2.0
+    assert "fell behind its 10 Hz clock (2 Hz over the run)" in format_table(slow)
+    assert sim_rate({}, 10.0)["sim_rate_hz"]["achieved"] is None
+    # The sim kept its clock but the robots did not keep up.
+    behind = dict(on_time, late={"after_next": 2, "dropped_late": 1, "robot_frames": 4,
+                                 "share": 0.75})
+    assert "75% of the robots' frames were late" in format_table(behind)
+
+
+def test_paced_frames_say_once_when_they_fall_behind(caplog):
+    import threading
+
+    import sim_bridge.bridge as bridge
+
+    times = iter([0.0, 0.05, 3.0, 3.05, 3.1])  # t0, frame 0, then 2.9 s late and later
+    with caplog.at_level("WARNING", logger=bridge.log.name):
+        got = list(bridge.paced_frames(4, 10.0, threading.Event(), clock=lambda: next(times)))
+    assert got == [0, 1, 2, 3]  # no frame skipped
+    lag = [r.getMessage() for r in caplog.records if "behind its 10 Hz clock" in r.getMessage()]
+    assert lag == ["frame 1 leaves 2.9 s behind its 10 Hz clock: this host cannot keep the rate "
+                   "(the frames go on, later)"]
 
 
 def test_cli_parsers_have_the_contract_flags():
