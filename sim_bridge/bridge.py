@@ -308,7 +308,6 @@ def paced_frames(n_frames: int, rate_hz: float, stop: threading.Event,
         yield k
 
 
-
 def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
                on_frame: Callable[[int], None] | None = None,
                robot_sessions: dict[str, Any] | None = None,
@@ -381,9 +380,9 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
             on_frame(wf.frame)
     if published > 1:
         hz = (published - 1) / max(t_last - t_first, 1e-9)
-        (log.warning if hz < 0.95 * cfg.rate_hz else log.info)(
-            "sim: %d frames in %.1f s: %.2f Hz against its %g Hz clock", published,
-            t_last - t_first, hz, cfg.rate_hz)
+        log.log(logging.WARNING if hz < 0.95 * cfg.rate_hz else logging.INFO,
+                "sim: %d frames in %.1f s: %.2f Hz against its %g Hz clock", published,
+                t_last - t_first, hz, cfg.rate_hz)
     # Let the last frame leave the transmission queues before the session closes.
     stop.wait(0.3)
     for p in [*pubs.values(), truth_pub]:
