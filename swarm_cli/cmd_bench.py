@@ -187,18 +187,24 @@ def run(args: argparse.Namespace) -> int:
     results: dict[str, Any] = {}
     for name in names:
         results[name] = MEASUREMENTS[name](args)
-    print("| measurement | p50 (us) | p99 (us) |")
+    # Each measurement's unit is the end of its name (_us, _ms).
+    print("| measurement | p50 | p99 |")
     print("|---|---|---|")
     for name, r in results.items():
+        digits = 1 if name.endswith("_ms") else 0
+
+        def row(label: str, st: dict[str, Any], d: int = digits) -> None:
+            print(f"| {label} | {st['p50']:.{d}f} | {st['p99']:.{d}f} |")
+
         if isinstance(r, dict) and "p50" in r:
-            print(f"| {name} | {r['p50']:.0f} | {r['p99']:.0f} |")
-        for stage, s in (r.get("stages", {}) if isinstance(r, dict) else {}).items():
-            print(f"| {name}.{stage} | {s['p50']:.0f} | {s['p99']:.0f} |")
+            row(name, r)
+        for stage, st in (r.get("stages", {}) if isinstance(r, dict) else {}).items():
+            row(f"{name}.{stage}", st)
         # codec_us: encode and decode of the hot kinds, then each kind's.
         for part in ("encode", "decode"):
-            s = r.get(part) if isinstance(r, dict) else None
-            if isinstance(s, dict) and "p50" in s:
-                print(f"| {name}.{part} | {s['p50']:.0f} | {s['p99']:.0f} |")
+            st = r.get(part) if isinstance(r, dict) else None
+            if isinstance(st, dict) and "p50" in st:
+                row(f"{name}.{part}", st)
     tls = results.get("tls_overhead")
     if isinstance(tls, dict):
         print(f"\nframe to decision, plain tcp p50 {tls['tcp_ms']['p50']} ms / p99 "
