@@ -21,22 +21,14 @@ from __future__ import annotations
 
 from collections import Counter, defaultdict
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
-from sim_bridge.mot_score import mot_metrics
+from sim_bridge.mot_score import MotEvents, mot_metrics
 
 # (frame, robot index, true worker, fleet id, the robot's own track id)
 Event = tuple[int, int, int, int, int]
 
 KINDS = ("second_id_disputed", "second_id_fleet_wide", "other_worker_id_disputed",
          "other_worker_id_fleet_wide")
-
-
-@dataclass
-class _Mot:
-    """One episode's events in the form of EpisodeScore.mot, for mot_metrics."""
-
-    mot: list[tuple[int, list[int], list[int]]] = field(default_factory=list)
 
 
 def error_kinds(events: Sequence[Event]) -> Counter:
@@ -64,7 +56,7 @@ def error_kinds(events: Sequence[Event]) -> Counter:
     return out
 
 
-def tracks_named_by_truth(events: Sequence[Event], robots: int) -> _Mot:
+def tracks_named_by_truth(events: Sequence[Event], robots: int) -> MotEvents:
     """The episode's MOT events with every own track named by the worker it followed most."""
     follows: dict[tuple[int, int], Counter] = defaultdict(Counter)
     for _, robot, w, _, track in events:
@@ -75,7 +67,7 @@ def tracks_named_by_truth(events: Sequence[Event], robots: int) -> _Mot:
         gt, hyp = rows.setdefault(frame * robots + robot, ([], []))
         gt.append(w)
         hyp.append(name[(robot, track)])
-    return _Mot([(fid, gt, hyp) for fid, (gt, hyp) in sorted(rows.items())])
+    return [(fid, gt, hyp) for fid, (gt, hyp) in sorted(rows.items())]
 
 
 def naming_report(episodes: Sequence[Sequence[Event]], robots: int) -> dict[str, float]:

@@ -35,7 +35,7 @@ import numpy as np
 
 from sim_bridge.association_errors import Event, naming_report
 from sim_bridge.episodes import EpisodeSpec
-from sim_bridge.mot_score import mot_metrics
+from sim_bridge.mot_score import MotEvents, mot_metrics
 from swarm.bundle import ModelBank
 from swarm.consensus import SimpleVote, consensus
 from swarm.runtime import RobotPerception
@@ -81,7 +81,7 @@ class EpisodeScore:
     agree_total: int = 0
     cons_hits: int = 0
     cons_total: int = 0
-    mot: list[tuple[int, list[int], list[int]]] = field(default_factory=list)
+    mot: MotEvents = field(default_factory=list)
     minted: int = 0
     merged: int = 0
     # Every named detection, for sim_bridge.association_errors (identify runs only).
@@ -184,7 +184,7 @@ def evaluate_association(bank: ModelBank, cfg: AssociationEvalConfig) -> list[di
         assoc, oracle = results[:len(seeds)], results[len(seeds):]
         row: dict[str, Any] = {"scenario": sc, "episodes": cfg.episodes, "humans": cfg.humans,
                                "robots": cfg.robots, "same_clothes": cfg.same_clothes}
-        row.update(mot_metrics(assoc))
+        row.update(mot_metrics([s.mot for s in assoc]))
         row["agreement"] = _ratio(sum(s.agree for s in assoc), sum(s.agree_total for s in assoc))
         row["consensus"] = _ratio(sum(s.cons_hits for s in assoc),
                                   sum(s.cons_total for s in assoc))

@@ -3,26 +3,22 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
 
 import numpy as np
 
-
-class Scored(Protocol):
-    """An episode's MOT events: (frame id, true ids, hypothesis ids), one name per truth."""
-
-    mot: list[tuple[int, list[int], list[int]]]
+# One episode's MOT events: (frame id, true ids, hypothesis ids), one name per truth.
+MotEvents = list[tuple[int, list[int], list[int]]]
 
 
-def mot_metrics(scores: Sequence[Scored]) -> dict[str, float]:
+def mot_metrics(episodes: Sequence[MotEvents]) -> dict[str, float]:
     """IDF1, MOTA and id switches of the episodes' events (py-motmetrics)."""
     import motmetrics as mm
 
     acc = mm.MOTAccumulator(auto_id=False)
     offset = 0
-    for ep, s in enumerate(scores):
+    for ep, events in enumerate(episodes):
         last = 0
-        for fid, gt, hyp in s.mot:
+        for fid, gt, hyp in events:
             # Pairs: a hypothesis names exactly the detection it was given.
             d = np.full((len(gt), len(hyp)), np.nan)
             for j in range(len(gt)):

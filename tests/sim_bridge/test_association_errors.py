@@ -29,8 +29,8 @@ def test_the_trackers_bound_charges_a_tracks_own_swap_only():
     # Robot 0's track 1 follows worker 1 for 20 frames, then worker 2 for 5 (a tracker swap);
     # the fleet names are irrelevant here.
     ev = [(k, 0, 1, 99, 1) for k in range(20)] + [(k, 0, 2, 99, 1) for k in range(20, 25)]
-    (mot,) = [tracks_named_by_truth(ev, robots=1)]
-    assert [hyp for _, _, hyp in mot.mot] == [[1]] * 20 + [[1]] * 5  # named by worker 1
+    mot = tracks_named_by_truth(ev, robots=1)
+    assert [hyp for _, _, hyp in mot] == [[1]] * 20 + [[1]] * 5  # named by worker 1
     report = naming_report([ev], robots=1)
     assert report["idf1_tracks"] == pytest.approx(20 / 25)
     # Track-level naming of a clean episode is perfect whatever the fleet ids were.

@@ -9,39 +9,33 @@ from pathlib import Path
 
 import pytest
 
-from sim_bridge.association_eval import EpisodeScore, mot_metrics
+from sim_bridge.mot_score import mot_metrics
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _score(events):
-    s = EpisodeScore()
-    s.mot = events
-    return s
 
 
 def test_one_name_per_worker_everywhere_is_perfect():
     # two robots (frame ids k*2 + i), two workers named 10 and 20 by both
     ev = [(k * 2 + i, [1, 2], [10, 20]) for k in range(20) for i in range(2)]
-    m = mot_metrics([_score(ev)])
+    m = mot_metrics([ev])
     assert m == {"idf1": 1.0, "mota": 1.0, "id_switches": 0}
 
 
 def test_two_robots_naming_one_worker_differently_cost_idf1_not_switches():
     ev = [(k * 2 + i, [1], [10 if i == 0 else 11]) for k in range(20) for i in range(2)]
-    m = mot_metrics([_score(ev)])
+    m = mot_metrics([ev])
     assert m["idf1"] == pytest.approx(0.5) and m["id_switches"] > 0
 
 
 def test_a_swap_half_way_is_counted():
     ev = [(k, [1, 2], [10, 20] if k < 10 else [20, 10]) for k in range(20)]
-    m = mot_metrics([_score(ev)])
+    m = mot_metrics([ev])
     assert m["id_switches"] == 2 and m["idf1"] == pytest.approx(0.5)
 
 
 def test_episodes_never_share_ids():
     a = [(k, [1], [10]) for k in range(10)]
-    m = mot_metrics([_score(a), _score(a)])
+    m = mot_metrics([a, a])
     assert m["idf1"] == 1.0 and m["id_switches"] == 0
 
 
