@@ -20,11 +20,12 @@ import argparse
 import json
 import queue
 import sys
-import threading
 import time
 from typing import Any
 
 import numpy as np
+
+from peer.stop_request import StopRequest
 
 PING_KEY = "swarm/{fleet}/bench/ping"
 PONG_KEY = "swarm/{fleet}/bench/pong"
@@ -113,15 +114,11 @@ def echo_main(argv: list[str]) -> int:
     p.add_argument("--connect", required=True)
     p.add_argument("--fleet", default="default")
     a = p.parse_args(argv)
-    stop = threading.Event()
     q: queue.SimpleQueue = queue.SimpleQueue()
-
-    def _stop(*_: object) -> None:
-        stop.set()
-        q.put(None)  # wakes the get below (peer/inbox.py: a signal can leave it waiting)
-
-    signal.signal(signal.SIGINT, _stop)
-    signal.signal(signal.SIGTERM, _stop)
+    stop = StopRequest()
+    stop.wake_with(lambda: q.put(None))  # the get below (peer/stop_request.py says why)
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
     session = _open(a.connect, "tcp/127.0.0.1:0")
     try:
         pub = session.declare_publisher(PONG_KEY.format(fleet=a.fleet), express=True)

@@ -11,11 +11,9 @@ brings some 50 samples: one wake-up takes them all.
 ``queue.SimpleQueue`` is the whole mechanism: its put, get and qsize are C calls that never
 block a callback.
 
-A stop request must call ``wake()``: CPython 3.11's ``SimpleQueue.get(timeout=...)``, when a
-signal handler interrupts it and runs past the timeout, waits again with a negative timeout,
-which means *forever* (``threading.Lock.acquire`` checks for this, the queue does not). A
-peer whose SIGINT landed in that window hung until its supervisor's SIGKILL, once the sim
-and the others had gone quiet (found in CI: the peers' stack dumps, both in ``take``).
+A stop must ``wake()`` a ``take`` in progress: a signal can leave the queue's timed get
+waiting forever (peer/stop_request.py; found in CI: the peers' stack dumps, both in
+``take``).
 """
 
 from __future__ import annotations
@@ -38,7 +36,7 @@ class Inbox:
         self._q.put(item)
 
     def wake(self) -> None:
-        """A control item that carries nothing: ``take`` returns at once (see the top)."""
+        """A control item that carries nothing: ``take`` returns at once."""
         self._q.put((WAKE, None, None))
 
     def put_data(self, item: tuple[Any, ...]) -> bool:

@@ -47,6 +47,7 @@ from peer.identity import ClashWatch, ask_info, parse_info_reply
 from peer.inbox import DATA, Inbox
 from peer.info import build_info
 from peer.linkwatch import LinkWatch
+from peer.stop_request import StopRequest
 
 log = logging.getLogger("peer.node")
 
@@ -136,6 +137,8 @@ class PeerNode:
         sys.setswitchinterval(0.0005)
 
         cfg, eng = self.cfg, self.engine
+        if isinstance(stop, StopRequest):  # the loop blocks in the inbox: the stop wakes it
+            stop.wake_with(self.inbox.wake)
         session = self.session if self.session is not None else zenoh.open(self.zconf)
         # A peer whose TLS handshakes all fail says so within 5 s (peer/linkwatch.py).
         links = LinkWatch.for_config(session, self.zconf, cfg.robot).start()
@@ -207,10 +210,6 @@ class PeerNode:
             elif took > SLOW_STOP_S:
                 log.info("%s: stopping took %.2f s (session close %.2f s)", cfg.robot, took,
                          time.monotonic() - t_close)
-
-    def wake(self) -> None:
-        """Call after setting the stop event from a signal handler (peer/inbox.py says why)."""
-        self.inbox.wake()
 
     def _loop(self, session: Any, stop: threading.Event) -> None:
         eng = self.engine

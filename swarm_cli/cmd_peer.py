@@ -7,7 +7,6 @@ import contextlib
 import logging
 import signal
 import time
-from collections.abc import Callable
 from typing import Any
 
 from peer.fleet.runtime import add_secure_arg
@@ -128,15 +127,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         return usage_error("peer", str(exc))
 
-    # The node's loop blocks in its inbox; a stop has to wake it (peer/inbox.py says why).
-    wake: list[Callable[[], None]] = []
-
-    def on_signal(signum: int) -> None:
-        log.info("%s: signal %d, stopping", cfg.robot, signum)
-        for fn in wake:
-            fn()
-
-    stop = stop_on_signals(on_signal)
+    stop = stop_on_signals(lambda signum: log.info("%s: signal %d, stopping", cfg.robot, signum))
 
     from peer.identity import StartProbe
 
@@ -166,9 +157,7 @@ def run(args: argparse.Namespace) -> int:
             return 0
         engine = Engine(cfg, perception, EventLog(cfg.robot, json_lines=cfg.log_json))
         handed_over = True  # the node closes the session
-        node = PeerNode(engine, zconf, session=session)
-        wake.append(node.wake)
-        return node.run(stop)
+        return PeerNode(engine, zconf, session=session).run(stop)
     finally:
         if not handed_over:
             with contextlib.suppress(Exception):

@@ -12,17 +12,19 @@ from __future__ import annotations
 import faulthandler
 import signal
 import sys
-import threading
 from collections.abc import Callable
+
+from peer.stop_request import StopRequest
 
 # Supervisors (peer.launch.Child.stop) wait 5 s after SIGINT before SIGKILL.
 DUMP_AFTER_S = 3.0
 
 
 def stop_on_signals(on_signal: Callable[[int], None] | None = None,
-                    dump_after_s: float | None = DUMP_AFTER_S) -> threading.Event:
-    """An event set by SIGINT or SIGTERM (``on_signal(signum)`` runs first, e.g. to log)."""
-    stop = threading.Event()
+                    dump_after_s: float | None = DUMP_AFTER_S) -> StopRequest:
+    """A stop request set by SIGINT or SIGTERM (``on_signal(signum)`` runs first, e.g. to
+    log); what blocks waiting for work registers its waker with it (peer/stop_request.py)."""
+    stop = StopRequest()
 
     def _stop(signum: int, _frame: object) -> None:
         if on_signal is not None:

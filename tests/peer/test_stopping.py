@@ -11,6 +11,7 @@ import threading
 import time
 
 from peer.node import close_within
+from peer.stop_request import StopRequest
 
 from .procs import ROOT, child_env
 
@@ -45,6 +46,22 @@ def test_close_within_gives_up_on_a_close_that_hangs():
     assert s.closed.wait(5)
 
 
+def _interrupted(code: str, timeout: float) -> tuple[int, str, str]:
+    """Run ``code`` in a fresh interpreter, SIGINT it once it prints "ready"; its exit code,
+    stdout and stderr (killed if it is not done within ``timeout`` s)."""
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=child_env(ROOT), cwd=str(ROOT))
+    try:
+        assert p.stdout.readline().strip() == "ready"
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=timeout)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.communicate(timeout=10)
+    return p.returncode, out, err
+
+
 def test_a_stop_that_hangs_dumps_every_threads_stack():
     # A command that takes SIGINT as its stop request and then hangs in its clean-up.
     code = textwrap.dedent("""
@@ -57,49 +74,43 @@ def test_a_stop_that_hangs_dumps_every_threads_stack():
             time.sleep(3)
         stuck_in_cleanup()
     """)
-    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, env=child_env(ROOT), cwd=str(ROOT))
-    try:
-        assert p.stdout.readline().strip() == "ready"
-        p.send_signal(signal.SIGINT)
-        _, err = p.communicate(timeout=30)
-    finally:
-        if p.poll() is None:
-            p.kill()
-            p.communicate(timeout=10)
+    _, _, err = _interrupted(code, timeout=30)
     assert "most recent call first" in err, err
     assert "stuck_in_cleanup" in err, err
 
 
 def test_a_slow_stop_signal_still_ends_a_loop_blocked_in_the_inbox():
     # CPython 3.11's SimpleQueue.get(timeout) waits forever when a signal handler that ran
-    # inside it outlived the timeout (peer/inbox.py). The peer's handler wakes the inbox as
-    # cmd_peer wires it; here the handler is made slow on purpose, so the window is hit.
+    # inside it outlived the timeout (peer/stop_request.py). The stop request wakes the inbox
+    # as PeerNode.run registers it; here the handler is made slow on purpose, so the window
+    # is hit.
     code = textwrap.dedent("""
         import time
         from peer.inbox import Inbox
         from swarm_cli.signals import stop_on_signals
         inbox = Inbox(10)
-        def slow_then_wake(_signum):
+        def slow(_signum):
             t = time.monotonic()
             while time.monotonic() - t < 0.05:
                 pass
-            inbox.wake()
-        stop = stop_on_signals(slow_then_wake, dump_after_s=None)
+        stop = stop_on_signals(slow, dump_after_s=None)
+        stop.wake_with(inbox.wake)  # what PeerNode.run registers
         print("ready", flush=True)
         while not stop.is_set():
             inbox.take(0.01)
         print("stopped", flush=True)
     """)
-    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, env=child_env(ROOT), cwd=str(ROOT))
-    try:
-        assert p.stdout.readline().strip() == "ready"
-        p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=20)
-    finally:
-        if p.poll() is None:
-            p.kill()
-            p.communicate(timeout=10)
-    assert p.returncode == 0, err
+    rc, out, err = _interrupted(code, timeout=20)
+    assert rc == 0, err
     assert out.strip() == "stopped"
+
+
+def test_a_stop_request_wakes_what_waits_once_set_and_at_once_if_already():
+    stop = StopRequest()
+    woken: list[str] = []
+    stop.wake_with(lambda: woken.append("first"))
+    assert woken == []
+    stop.set()
+    assert stop.is_set() and woken == ["first"]
+    stop.wake_with(lambda: woken.append("late"))  # registered after the stop: woken at once
+    assert woken == ["first", "late"]
