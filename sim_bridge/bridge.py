@@ -291,21 +291,34 @@ def paced_frames(n_frames: int, rate_hz: float, stop: threading.Event,
     call). Wall-clock pacing on an absolute schedule: no drift when a step runs long, and no
     frame skipped when the steps run long for good: the frames then go out as fast as the
     host allows, later than their schedule (logged once, at LAG_WARN_S behind). Ends early
-    once ``stop`` is set."""
+    once ``stop`` is set. At the end it logs the rate it kept (a warning below 95 %)."""
     period = 1.0 / rate_hz
     t0 = clock()
     warned = False
-    for k in range(n_frames):
-        if stop.is_set():
-            return
-        delay = t0 + k * period - clock()
-        if delay > 0 and stop.wait(delay):
-            return
-        if -delay >= LAG_WARN_S and not warned:
-            warned = True
-            log.warning("frame %d leaves %.1f s behind its %g Hz clock: this host cannot keep "
-                        "the rate (the frames go on, later)", k, -delay, rate_hz)
-        yield k
+    first = last = 0.0  # release times of the first and the latest frame
+    released = 0
+    try:
+        for k in range(n_frames):
+            if stop.is_set():
+                return
+            now = clock()
+            delay = t0 + k * period - now
+            if delay > 0 and stop.wait(delay):
+                return
+            if -delay >= LAG_WARN_S and not warned:
+                warned = True
+                log.warning("frame %d leaves %.1f s behind its %g Hz clock: this host cannot "
+                            "keep the rate (the frames go on, later)", k, -delay, rate_hz)
+            last = now + max(delay, 0.0)
+            first = first if released else last
+            released += 1
+            yield k
+    finally:
+        if released > 1 and last > first:
+            hz = (released - 1) / (last - first)
+            log.log(logging.WARNING if hz < 0.95 * rate_hz else logging.INFO,
+                    "%d frames in %.1f s: %.2f Hz against a %g Hz clock", released,
+                    last - first, hz, rate_hz)
 
 
 def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
@@ -346,11 +359,7 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
         # always enough).
         wait_for_routes([pubs[r] for r in alive if r in pubs], MATCH_WAIT_S, stop)
     published = 0
-    t_first = t_last = 0.0
     for k in paced_frames(round(cfg.seconds * cfg.rate_hz), cfg.rate_hz, stop):
-        t_last = time.monotonic()
-        if not published:
-            t_first = t_last
         wf, future = source.next()
         # Build the messages first so that the robots' frames leave on time, frame_gap_s
         # apart; each frame's ts is taken just before its own encoding and publication.
@@ -378,11 +387,6 @@ def run_bridge(session, cfg: BridgeConfig, stop: threading.Event | None = None,
             saver.offer(wf)
         if on_frame is not None:
             on_frame(wf.frame)
-    if published > 1:
-        hz = (published - 1) / max(t_last - t_first, 1e-9)
-        log.log(logging.WARNING if hz < 0.95 * cfg.rate_hz else logging.INFO,
-                "sim: %d frames in %.1f s: %.2f Hz against its %g Hz clock", published,
-                t_last - t_first, hz, cfg.rate_hz)
     # Let the last frame leave the transmission queues before the session closes.
     stop.wait(0.3)
     for p in [*pubs.values(), truth_pub]:
