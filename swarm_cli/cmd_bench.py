@@ -191,20 +191,16 @@ def run(args: argparse.Namespace) -> int:
     print("| measurement | p50 | p99 |")
     print("|---|---|---|")
     for name, r in results.items():
-        digits = 1 if name.endswith("_ms") else 0
-
-        def row(label: str, st: dict[str, Any], d: int = digits) -> None:
-            print(f"| {label} | {st['p50']:.{d}f} | {st['p99']:.{d}f} |")
-
-        if isinstance(r, dict) and "p50" in r:
-            row(name, r)
-        for stage, st in (r.get("stages", {}) if isinstance(r, dict) else {}).items():
-            row(f"{name}.{stage}", st)
+        if not isinstance(r, dict):
+            continue
+        d = 1 if name.endswith("_ms") else 0
+        rows = [(name, r)] if "p50" in r else []
+        rows += [(f"{name}.{stage}", st) for stage, st in r.get("stages", {}).items()]
         # codec_us: encode and decode of the hot kinds, then each kind's.
-        for part in ("encode", "decode"):
-            st = r.get(part) if isinstance(r, dict) else None
-            if isinstance(st, dict) and "p50" in st:
-                row(f"{name}.{part}", st)
+        rows += [(f"{name}.{part}", r[part]) for part in ("encode", "decode")
+                 if isinstance(r.get(part), dict) and "p50" in r[part]]
+        for label, st in rows:
+            print(f"| {label} | {st['p50']:.{d}f} | {st['p99']:.{d}f} |")
     tls = results.get("tls_overhead")
     if isinstance(tls, dict):
         print(f"\nframe to decision, plain tcp p50 {tls['tcp_ms']['p50']} ms / p99 "
