@@ -7,6 +7,10 @@
   published decision for it;
 * ``zenoh_rtt_ms``: in the same run, at the same 10 Hz pace, a ping from this process to a
   bare Zenoh echo process and back: what the network itself costs (one way is about half);
+* ``peer_cpu_ms``: in the same run, the peers' CPU per robot-frame by thread (their loop,
+  zenoh-python's callback threads, Zenoh's receiving, sending and other pools;
+  peer/thread_cpu.py), between 2 s into the frames and 1 s before their end, over the
+  robot-frames of the 10 Hz clock in between;
 * ``e2e_tls_ms`` (``swarm bench --secure``): ``e2e_ms`` again with every process a member of a
   throwaway fleet over mutual TLS with access control, right after the plain run, and
   ``tls_overhead``: the ratio of the two (docs/security.md).
@@ -26,8 +30,11 @@ from typing import Any
 import numpy as np
 
 from peer.stop_request import StopRequest
+from peer.thread_cpu import per_robot_frame_ms, thread_cpu_s
 
 PING_KEY = "swarm/{fleet}/bench/ping"
+# The sim's frame clock in the network runs unless --net-rate says otherwise (Hz).
+FRAME_RATE_HZ = 10.0
 PONG_KEY = "swarm/{fleet}/bench/pong"
 
 
@@ -153,9 +160,11 @@ def measure_network(args: argparse.Namespace, secure: str | None = None) -> dict
     if not port_free(port):
         raise RuntimeError(f"port {port} in use")
     humans = int(getattr(args, "humans", 1) or 1)
+    rate = float(getattr(args, "net_rate", FRAME_RATE_HZ) or FRAME_RATE_HZ)
     spec = SwarmSpec(robots=robots, humans=humans, scenario=int(getattr(args, "net_scenario", 3)),
                      seconds=seconds, drop=0.0, seed=int(getattr(args, "seed", 0)), port=port,
-                     weights=getattr(args, "weights", None), secure=secure)
+                     weights=getattr(args, "weights", None), secure=secure,
+                     sim_args=["--rate", f"{rate:g}"])
     swarm = LocalSwarm(spec)
     echo = None
     session = None
@@ -183,7 +192,9 @@ def measure_network(args: argparse.Namespace, secure: str | None = None) -> dict
         body = bytes(592)  # with the 8-byte sequence number: about an embedding message
         t0 = time.monotonic()
         k = 0
+        cpu = _CpuWindow(swarm, start_s=2.0, end_s=max(3.0, seconds - 1.0))
         while swarm.sim is not None and swarm.sim.alive() and time.monotonic() - t0 < seconds + 90:
+            cpu.tick(time.monotonic() - t0)
             # Half a period off the frames' phase would be kinder; same pace is what we want.
             t_next = t0 + k * 0.1
             time.sleep(max(0.0, t_next - time.monotonic()))
@@ -204,7 +215,41 @@ def measure_network(args: argparse.Namespace, secure: str | None = None) -> dict
         if session is not None:
             session.close()
     return {"e2e_ms": _e2e(swarm, spec, seconds, warm_frames),
-            "zenoh_rtt_ms": _stats(rtts[warm_frames:], 1000.0)}
+            "zenoh_rtt_ms": _stats(rtts[warm_frames:], 1000.0),
+            "peer_cpu_ms": cpu.result(spec.robots, rate)}
+
+
+class _CpuWindow:
+    """The peers' thread CPU sampled when the run passes ``start_s`` and ``end_s`` (s since
+    the sim started)."""
+
+    def __init__(self, swarm: Any, start_s: float, end_s: float,
+                 clock: Any = time.monotonic) -> None:
+        self.swarm, self.start_s, self.end_s, self.clock = swarm, start_s, end_s, clock
+        self.samples: list[tuple[float, dict[int, dict[str, float]]]] = []
+
+    def tick(self, t: float) -> None:
+        due = (self.start_s, self.end_s)
+        if len(self.samples) < 2 and t >= due[len(self.samples)]:
+            self.samples.append((self.clock(), self._sample()))
+
+    def _sample(self) -> dict[int, dict[str, float]]:
+        out = {}
+        for c in self.swarm.peers.values():
+            cpu = thread_cpu_s(c.pid) if c.alive() else None
+            if cpu is not None:
+                out[c.pid] = cpu
+        return out
+
+    def result(self, robots: int, rate_hz: float) -> dict[str, Any]:
+        if len(self.samples) < 2:
+            return {"per_robot_frame": None, "window_s": None, "robots": robots}
+        (t_a, a), (t_b, b) = self.samples
+        window = t_b - t_a
+        per = per_robot_frame_ms(a, b, robots * window * rate_hz)
+        return {"per_robot_frame": per, "window_s": round(window, 2), "robots": robots,
+                "rate_hz": rate_hz,
+                "cores": round(per["total"] * robots * rate_hz / 1000.0, 2) if per else None}
 
 
 def _e2e(swarm: Any, spec: Any, seconds: float, warm_frames: int) -> dict[str, Any]:
@@ -291,6 +336,7 @@ MEASUREMENTS = {
     "codec_us": measure_codec,
     "e2e_ms": lambda args: _network_once(args)["e2e_ms"],
     "zenoh_rtt_ms": lambda args: _network_once(args)["zenoh_rtt_ms"],
+    "peer_cpu_ms": lambda args: _network_once(args)["peer_cpu_ms"],
     "e2e_tls_ms": lambda args: _tls_once(args)["e2e_ms"],
     "tls_overhead": tls_overhead,
 }

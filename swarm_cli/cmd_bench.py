@@ -16,6 +16,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from swarm_cli.errors import usage_error
+
 log = logging.getLogger("swarm.bench")
 
 
@@ -164,6 +166,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="sim_tick_us: sim bridge ticks timed (--robots robots, --humans workers)")
     p.add_argument("--ros2-frames", type=int, default=30,
                    help="ros2_input_us: frames of a one-robot pixel world fed to the input")
+    p.add_argument("--net-rate", type=float, default=10.0, metavar="HZ",
+                   help="frame clock of the network runs (e2e_ms, peer_cpu_ms), at most 10; "
+                        "a fleet that saturates the host at 10 Hz shows its cost per frame "
+                        "unsaturated at a lower one")
     p.add_argument("--secure", action="store_true",
                    help="frame-to-decision latency over plain tcp and over mutual TLS with "
                         f"access control in the same run ({', '.join(SECURE_DEFAULT)}; a "
@@ -174,6 +180,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if not 0.0 < args.net_rate <= 10.0:
+        return usage_error("bench", f"--net-rate must be within (0, 10] Hz, got {args.net_rate}")
     if args.only:
         names = list(args.only)
     elif args.secure:
@@ -213,6 +221,12 @@ def run(args: argparse.Namespace) -> int:
               f"{onnx['input_px'][1]}x{onnx['input_px'][0]}, {onnx['image_px'][0]}x"
               f"{onnx['image_px'][1]} images, {onnx['threads']} thread(s)): p50 "
               f"{onnx['p50'] / 1e3:.1f} ms, p99 {onnx['p99'] / 1e3:.1f} ms per image")
+    cpu = results.get("peer_cpu_ms")
+    if isinstance(cpu, dict) and cpu.get("per_robot_frame"):
+        per = cpu["per_robot_frame"]
+        parts = ", ".join(f"{k} {per[k]:.1f}" for k in per if k != "total")
+        print(f"\npeers' CPU per robot-frame ({cpu['robots']} robots, {cpu['window_s']} s at "
+              f"{cpu['rate_hz']:g} Hz): {per['total']:.1f} ms ({parts}), {cpu['cores']} cores")
     sim = results.get("sim_tick_us")
     if isinstance(sim, dict) and "p50" in sim:
         print(f"\nsim bridge: {sim['robots']} robots, {sim['humans']} workers: CPU per tick p50 "

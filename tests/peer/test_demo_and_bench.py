@@ -74,3 +74,34 @@ def test_tracking16_bench_runs_sixteen_robots_whatever_robots_says():
     assert res["robots"] == 16 and res["n"] == 16 * 3 * 3
     assert 0 < res["p50"] <= res["p99"] and res["cpu_us_mean"] > 0
     assert MEASUREMENTS["tracking_us"](args)["robots"] == 4
+
+
+@pytest.mark.parametrize("rate", ["0", "12"])
+def test_bench_refuses_a_network_rate_out_of_range(rate, capsys):
+    from swarm_cli.main import main
+
+    assert main(["bench", "--net-rate", rate, "--only", "peer_cpu_ms"]) == 2
+    assert "--net-rate must be within (0, 10] Hz" in capsys.readouterr().err
+
+
+def test_the_network_run_reports_the_peers_cpu_over_its_window():
+    from peer.bench_net import MEASUREMENTS, _CpuWindow
+
+    assert "peer_cpu_ms" in MEASUREMENTS
+    zero = {"loop": 0.0, "callbacks": 0.0, "zenoh_rx": 0.0, "zenoh_tx": 0.0,
+            "zenoh_other": 0.0}
+    samples = iter([{7: zero}, {7: {**zero, "loop": 0.6, "zenoh_rx": 0.2}}])
+    now = [100.0]
+    window = _CpuWindow(None, start_s=2.0, end_s=4.0, clock=lambda: now[0])
+    window._sample = lambda: next(samples)  # the peers' /proc, stood in for
+    for t in (0.0, 1.0, 2.0, 3.0):
+        window.tick(t)
+    assert window.result(4, 10.0)["per_robot_frame"] is None  # one sample only so far
+    now[0] = 102.0
+    window.tick(4.5)
+    window.tick(5.0)  # two samples taken: no more
+    out = window.result(robots=2, rate_hz=10.0)
+    # 0.8 s of CPU over 2 robots x 2 s x 10 Hz = 40 robot-frames: 20 ms each
+    assert out["per_robot_frame"]["total"] == pytest.approx(20.0)
+    assert out["per_robot_frame"]["loop"] == pytest.approx(15.0)
+    assert out["window_s"] == 2.0 and out["cores"] == pytest.approx(0.4)
