@@ -9,8 +9,8 @@
   bare Zenoh echo process and back: what the network itself costs (one way is about half);
 * ``peer_cpu_ms``: in the same run, the peers' CPU per robot-frame by thread (their loop,
   zenoh-python's callback threads, Zenoh's receiving, sending and other pools;
-  peer/thread_cpu.py), between 2 s into the frames and 1 s before their end, over the
-  robot-frames of the 10 Hz clock in between;
+  peer/thread_cpu.py), from 1 s after the first decision to 1.5 s before the frames end,
+  over the robot-frames of the frame clock in between;
 * ``e2e_tls_ms`` (``swarm bench --secure``): ``e2e_ms`` again with every process a member of a
   throwaway fleet over mutual TLS with access control, right after the plain run, and
   ``tls_overhead``: the ratio of the two (docs/security.md).
@@ -192,9 +192,14 @@ def measure_network(args: argparse.Namespace, secure: str | None = None) -> dict
         body = bytes(592)  # with the 8-byte sequence number: about an embedding message
         t0 = time.monotonic()
         k = 0
-        cpu = _CpuWindow(swarm, start_s=2.0, end_s=max(3.0, seconds - 1.0))
+        # The CPU window runs from 1 s after the first decision to 1.5 s before the frames end.
+        cpu = _CpuWindow(swarm, start_s=1.0, end_s=max(2.0, seconds - 1.5))
+        t_frames = None
         while swarm.sim is not None and swarm.sim.alive() and time.monotonic() - t0 < seconds + 90:
-            cpu.tick(time.monotonic() - t0)
+            if t_frames is None and _decided(swarm):
+                t_frames = time.monotonic()
+            if t_frames is not None:
+                cpu.tick(time.monotonic() - t_frames)
             # Half a period off the frames' phase would be kinder; same pace is what we want.
             t_next = t0 + k * 0.1
             time.sleep(max(0.0, t_next - time.monotonic()))
@@ -219,9 +224,15 @@ def measure_network(args: argparse.Namespace, secure: str | None = None) -> dict
             "peer_cpu_ms": cpu.result(spec.robots, rate)}
 
 
+def _decided(swarm: Any) -> bool:
+    """Some peer has decided a frame: the sim's frames have begun."""
+    return any(e.get("event") == "decision" for c in swarm.peers.values()
+               for e in list(c.events))
+
+
 class _CpuWindow:
     """The peers' thread CPU sampled when the run passes ``start_s`` and ``end_s`` (s since
-    the sim started)."""
+    the first decision)."""
 
     def __init__(self, swarm: Any, start_s: float, end_s: float,
                  clock: Any = time.monotonic) -> None:
