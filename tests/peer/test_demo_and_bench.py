@@ -105,3 +105,15 @@ def test_the_network_run_reports_the_peers_cpu_over_its_window():
     assert out["per_robot_frame"]["total"] == pytest.approx(20.0)
     assert out["per_robot_frame"]["loop"] == pytest.approx(15.0)
     assert out["window_s"] == 2.0 and out["cores"] == pytest.approx(0.4)
+
+
+def test_the_cpu_window_waits_for_the_first_decision():
+    from types import SimpleNamespace
+
+    from peer.bench_net import _decided
+
+    peer = SimpleNamespace(events=[{"event": "start"}, {"event": "peers"}])
+    swarm = SimpleNamespace(peers={"r1": peer, "r2": SimpleNamespace(events=[])})
+    assert not _decided(swarm)
+    peer.events.append({"event": "decision", "frame": 0})
+    assert _decided(swarm)
