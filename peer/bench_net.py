@@ -25,6 +25,7 @@ import json
 import queue
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -33,9 +34,9 @@ from peer.stop_request import StopRequest
 from peer.thread_cpu import per_robot_frame_ms, thread_cpu_s
 
 PING_KEY = "swarm/{fleet}/bench/ping"
+PONG_KEY = "swarm/{fleet}/bench/pong"
 # The sim's frame clock in the network runs unless --net-rate says otherwise (Hz).
 FRAME_RATE_HZ = 10.0
-PONG_KEY = "swarm/{fleet}/bench/pong"
 
 
 def _stats(xs: list[float], scale: float = 1.0) -> dict[str, float | int | None]:
@@ -235,7 +236,7 @@ class _CpuWindow:
     the first decision)."""
 
     def __init__(self, swarm: Any, start_s: float, end_s: float,
-                 clock: Any = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self.swarm, self.start_s, self.end_s, self.clock = swarm, start_s, end_s, clock
         self.samples: list[tuple[float, dict[int, dict[str, float]]]] = []
 
