@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from peer.thread_cpu import stat_cpu_s
+
 log = logging.getLogger(__name__)
 
 LOOP = "127.0.0.1"
@@ -86,12 +88,8 @@ def proc_memory_mib(pid: int) -> dict[str, float] | None:
 
 def proc_cpu_s(pid: int) -> float | None:
     """User + system CPU seconds a live process has used so far (/proc/PID/stat)."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return None
-    fields = stat.rsplit(")", 1)[-1].split()  # after "pid (comm)": state is field 3
-    return round((int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK"), 2)
+    got = stat_cpu_s(Path(f"/proc/{pid}/stat"))
+    return None if got is None else round(got[1], 2)
 
 
 class Child:

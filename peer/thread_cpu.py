@@ -31,23 +31,31 @@ def thread_class(pid: int, tid: int, comm: str) -> str:
     return "callbacks"
 
 
+def stat_cpu_s(path: Path) -> tuple[str, float] | None:
+    """The name and the user + system CPU seconds of a process or thread from its /proc stat
+    file (``/proc/PID/stat``, ``/proc/PID/task/TID/stat``); None when it is gone."""
+    try:
+        stat = path.read_text()
+    except OSError:
+        return None
+    head, _, rest = stat.rpartition(")")  # "pid (comm": comm may hold spaces and parentheses
+    fields = rest.split()  # after "pid (comm)": state is field 3
+    return head.partition("(")[2], (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def thread_cpu_s(pid: int, proc: Path = Path("/proc")) -> dict[str, float] | None:
     """CPU seconds (user + system) so far of each thread class of process ``pid``."""
-    tick = os.sysconf("SC_CLK_TCK")
     out = dict.fromkeys(THREAD_CLASSES, 0.0)
     try:
         tids = [int(t) for t in os.listdir(proc / str(pid) / "task")]
     except (OSError, ValueError):
         return None
     for tid in tids:
-        task = proc / str(pid) / "task" / str(tid)
-        try:
-            comm = (task / "comm").read_text().strip()
-            stat = (task / "stat").read_text()
-        except OSError:
+        got = stat_cpu_s(proc / str(pid) / "task" / str(tid) / "stat")
+        if got is None:
             continue  # the thread ended between the listing and the read
-        fields = stat.rsplit(")", 1)[-1].split()  # after "tid (comm)": state is field 3
-        out[thread_class(pid, tid, comm)] += (int(fields[11]) + int(fields[12])) / tick
+        comm, cpu_s = got
+        out[thread_class(pid, tid, comm)] += cpu_s
     return out
 
 

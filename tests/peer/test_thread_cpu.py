@@ -9,7 +9,13 @@ import time
 
 import pytest
 
-from peer.thread_cpu import THREAD_CLASSES, per_robot_frame_ms, thread_class, thread_cpu_s
+from peer.thread_cpu import (
+    THREAD_CLASSES,
+    per_robot_frame_ms,
+    stat_cpu_s,
+    thread_class,
+    thread_cpu_s,
+)
 
 
 @pytest.mark.parametrize(("tid", "comm", "cls"), [
@@ -66,3 +72,12 @@ def test_cpu_per_robot_frame_sums_the_processes_in_both_samples():
                    "zenoh_other": 0.0, "total": 25.0}
     assert per_robot_frame_ms(before, after, robot_frames=0) is None
     assert per_robot_frame_ms({}, after, robot_frames=10) is None
+
+
+def test_a_stat_file_gives_the_name_and_cpu_even_with_parentheses_in_the_name(tmp_path):
+    tick = os.sysconf("SC_CLK_TCK")
+    stat = tmp_path / "stat"
+    # pid (comm) state ppid ... utime (field 14) stime (field 15) ...
+    stat.write_text(f"42 (rx-0 (odd) x) S 1 2 3 4 5 6 7 8 9 10 {3 * tick} {tick} 0 0 20 0\n")
+    assert stat_cpu_s(stat) == ("rx-0 (odd) x", 4.0)
+    assert stat_cpu_s(tmp_path / "gone") is None
