@@ -310,7 +310,8 @@ def paced_frames(n_frames: int, rate_hz: float, stop: threading.Event,
                 log.warning("frame %d leaves %.1f s behind its %g Hz clock: this host cannot "
                             "keep the rate (the frames go on, later)", k, -delay, rate_hz)
             last = now + max(delay, 0.0)
-            first = first if released else last
+            if not released:
+                first = last
             released += 1
             yield k
     finally:
