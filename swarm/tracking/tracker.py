@@ -192,7 +192,15 @@ class PersonTracker:
         s_inv = np.array([[d, -b], [-b, a]]) / det
         K = P[:, :2] @ s_inv  # (4, 2)
         t.s = t.s + K @ (m.xy - t.s[:2])
-        t.P = P - K @ P[:2, :]
+        # Joseph form, (I - KH) P (I - KH)^T + K R K^T, not P - K H P: after a gap of a few
+        # frames (a peer that skips late frames, a camera that drops some) the predicted P
+        # dwarfs the thin ray-shaped R, and the short form's rounding grew into an
+        # asymmetric, indefinite P within a few hundred updates (a log of a negative
+        # determinant in the gate). This form stays symmetric positive definite.
+        A = np.eye(4)
+        A[:, :2] -= K
+        P = A @ P @ A.T + K @ R @ K.T
+        t.P = 0.5 * (P + P.T)
         al = self.cfg.app_alpha
         t.app = (1 - al) * t.app + al * m.app
 

@@ -51,6 +51,29 @@ def test_a_track_knows_how_long_it_coasted_before_its_latest_detection():
     assert t.gap_frames == 5
 
 
+def test_a_worker_seen_every_few_frames_keeps_one_track_and_a_positive_covariance():
+    # A peer that skips late frames, or a camera that drops some: 1 to 6 frames between
+    # detections, the viewing ray turning as the worker walks a circle round the robot's
+    # side. The short covariance update P - KHP lost its symmetry here and crashed the gate.
+    rng = np.random.default_rng(3)
+    tr = PersonTracker()
+    ids, frame = set(), 0
+    for _ in range(400):
+        frame += int(rng.integers(1, 7))
+        t_s = frame * 0.1
+        xy = np.array([6 + 3 * np.cos(0.3 * t_s), 3 * np.sin(0.3 * t_s)])
+        rng_m, ray = float(np.hypot(*xy)), float(np.arctan2(xy[1], xy[0]))
+        cov = ray_covariance(rng_m, ray)
+        z = rng.multivariate_normal(xy, cov)
+        (t,) = tr.update(frame, [PersonMeasurement(0, 0, z, cov, np.asarray(RED, float),
+                                                   rng_m, 0.9)])
+        ids.add(t.id)
+        np.testing.assert_array_equal(t.P, t.P.T)
+        assert np.linalg.eigvalsh(t.P).min() > 0
+    assert ids == {1}
+    assert np.hypot(*(t.xy - xy)) < 1.0
+
+
 def test_two_workers_apart_are_two_tracks_and_appearance_keeps_them_apart():
     tr = PersonTracker()
     for k in range(10):
