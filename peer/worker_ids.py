@@ -90,7 +90,7 @@ class WorkerIds:
 
     def receive(self, msg: SeenMsg) -> None:
         if self.ident is not None:
-            self.ident.receive(reports_of(msg))
+            self.ident.receive(reports_of(msg), {msg.robot: int(msg.frame)})
 
     def own_frame(self, obs: FrameObservation, ts: float) -> OwnFrame:
         if self.ident is not None:

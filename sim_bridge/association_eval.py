@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import logging
 import os
+from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
@@ -44,6 +45,9 @@ from swarm.tracking import RobotIdentity
 
 log = logging.getLogger(__name__)
 
+FRAME_MS = 100.0  # the world's frame period
+MAX_REPORT_DELAY_MS = 10_000.0
+
 
 @dataclass(frozen=True)
 class AssociationEvalConfig:
@@ -57,6 +61,9 @@ class AssociationEvalConfig:
     # Localisation error of the association run (m, degrees); the oracle run has none.
     pose_noise_m: float = 0.10
     pose_noise_deg: float = 2.0
+    # The others' track reports reach each robot this late, in whole frames of 100 ms (a
+    # loaded host, a slow link; docs/association.md, "Late reports"); 0: by the next frame.
+    report_delay_ms: float = 0.0
     workers: int = 1
 
     def __post_init__(self) -> None:
@@ -64,6 +71,13 @@ class AssociationEvalConfig:
             raise ValueError("episodes, humans, robots and seconds must be positive")
         if self.pose_noise_m < 0 or self.pose_noise_deg < 0 or self.workers < 1:
             raise ValueError("pose noise must be >= 0 and workers >= 1")
+        if not 0 <= self.report_delay_ms <= MAX_REPORT_DELAY_MS:
+            raise ValueError(f"report delay must be within 0..{MAX_REPORT_DELAY_MS:g} ms, got "
+                             f"{self.report_delay_ms:g}")
+
+    @property
+    def report_delay_frames(self) -> int:
+        return round(self.report_delay_ms / FRAME_MS)
 
     def spec(self, scenario: int, oracle: bool) -> EpisodeSpec:
         return EpisodeSpec(scenario=scenario, robots=self.robots, humans=self.humans,
@@ -88,9 +102,11 @@ class EpisodeScore:
     events: list[Event] = field(default_factory=list)
 
 
-def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool) -> EpisodeScore:
+def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool,
+                report_delay_frames: int = 0) -> EpisodeScore:
     """One episode, every robot in process; ``identify``: tracker + fleet ids, else the
-    frames' own ids (oracle)."""
+    frames' own ids (oracle). Frame k's track reports reach the others before their frame
+    k + 1 + ``report_delay_frames``."""
     world = spec.world()
     wf = world.reset(seed=seed)
     robots = list(world.robot_ids)
@@ -100,6 +116,7 @@ def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool) -
     c = bank.config
     score = EpisodeScore()
     n_frames = round(spec.seconds * 10.0)
+    in_flight: deque[tuple[list[Any], dict[str, int]]] = deque()
     for k in range(n_frames):
         if k > 0:
             wf = world.step()
@@ -124,8 +141,12 @@ def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool) -
                 rows = np.flatnonzero(obs.classes == 0)
                 truth_of[r] = {int(obs.tracks[j]): int(det_truth[j]) for j in rows}
         if identify:
-            for r in robots:  # no loss: every report reaches every robot for the next frame
-                ident[r].receive(reports)
+            # No loss: every report reaches every robot, for its next frame or that much later.
+            in_flight.append((reports, {r: k for r in robots}))
+            if len(in_flight) > report_delay_frames:
+                arrived, heard = in_flight.popleft()
+                for r in robots:
+                    ident[r].receive(arrived, heard)
         embs: dict[int, dict[str, np.ndarray]] = {}
         for r in robots:
             for h, hf in perc[r].embed(obs_by[r]).items():
@@ -163,9 +184,9 @@ def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool) -
     return score
 
 
-def _job(args: tuple[ModelBank, EpisodeSpec, int, bool]) -> EpisodeScore:
-    bank, spec, seed, identify = args
-    return run_episode(bank, spec, seed, identify)
+def _job(args: tuple[ModelBank, EpisodeSpec, int, bool, int]) -> EpisodeScore:
+    bank, spec, seed, identify, delay = args
+    return run_episode(bank, spec, seed, identify, delay)
 
 
 def evaluate_association(bank: ModelBank, cfg: AssociationEvalConfig) -> list[dict[str, Any]]:
@@ -173,8 +194,9 @@ def evaluate_association(bank: ModelBank, cfg: AssociationEvalConfig) -> list[di
     rows = []
     for sc in cfg.scenarios:
         seeds = association_seeds(cfg.seed, sc, cfg.episodes)
-        jobs = [(bank, cfg.spec(sc, oracle=False), s, True) for s in seeds] + \
-               [(bank, cfg.spec(sc, oracle=True), s, False) for s in seeds]
+        delay = cfg.report_delay_frames
+        jobs = [(bank, cfg.spec(sc, oracle=False), s, True, delay) for s in seeds] + \
+               [(bank, cfg.spec(sc, oracle=True), s, False, 0) for s in seeds]
         if cfg.workers > 1:
             with ProcessPoolExecutor(min(cfg.workers, os.cpu_count() or 1),
                                      mp_context=get_context("spawn")) as ex:

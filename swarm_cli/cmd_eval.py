@@ -105,6 +105,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--pose-noise", type=parse_pose_noise, default=DEFAULT_POSE_NOISE,
                    metavar="M,DEG", help="localisation error of the association run "
                                          "(default %(default)s; the oracle run has none)")
+    q.add_argument("--report-delay-ms", type=float, default=0.0, metavar="MS",
+                   help="the others' track reports reach each robot this late (whole frames "
+                        "of 100 ms; default 0: by its next frame)")
     q.add_argument("--weights", default=None, help="model bank (default: packaged)")
     q.add_argument("--workers", type=int, default=1, help="episode worker processes")
     q.add_argument("--json", type=Path, default=None, metavar="PATH")
@@ -296,7 +299,8 @@ def run_association(args: argparse.Namespace) -> int:
             scenarios=tuple(args.scenarios), episodes=args.episodes, humans=args.humans,
             robots=args.robots, seconds=args.seconds, seed=args.seed,
             same_clothes=args.same_clothes, pose_noise_m=args.pose_noise[0],
-            pose_noise_deg=args.pose_noise[1], workers=args.workers)
+            pose_noise_deg=args.pose_noise[1], report_delay_ms=args.report_delay_ms,
+            workers=args.workers)
     except ValueError as exc:
         print(f"swarm eval association: {exc}", file=sys.stderr)
         return 2
@@ -304,7 +308,8 @@ def run_association(args: argparse.Namespace) -> int:
     rows = evaluate_association(ModelBank.load(args.weights), cfg)
     print(f"Association, {cfg.humans} workers{' dressed alike' if cfg.same_clothes else ''}, "
           f"{cfg.robots} robots, pose noise {cfg.pose_noise_m:g} m / {cfg.pose_noise_deg:g} "
-          f"deg, {cfg.episodes} episodes per scenario, seed {cfg.seed} "
+          f"deg, {cfg.episodes} episodes per scenario, seed {cfg.seed}"
+          f"{f', reports {cfg.report_delay_frames * 100} ms late' if cfg.report_delay_ms else ''} "
           f"({time.perf_counter() - t0:.0f} s)")
     print("| Scenario | IDF1 | MOTA | id switches | agreement | consensus | consensus (oracle) |")
     print("|---|---|---|---|---|---|---|")

@@ -61,6 +61,12 @@ or a report has two candidates. None of this changes a result: a fit is the same
 floating-point operations in the same order, and where a pairing skips the assignment its
 pairs are the assignment's unique optimum.
 
+**Fresh.** A report counts for rules 4 and 5 while it is at most ``merge_age_frames`` older
+than our frame, and as much older again as its robot's newest message reaches us late (that
+robot's newest frame heard, reports of nobody too, against the frame before ours; at most
+``max_report_lag_s``): a robot on a loaded host or a slow link still takes part, and one that
+is heard on time and has stopped reporting a worker is not taken for a late one.
+
 The id survives the robot that minted it: it is just a number that every robot holding a
 track of that worker keeps reporting.
 """
@@ -70,7 +76,7 @@ from __future__ import annotations
 import logging
 import math
 import zlib
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -130,6 +136,12 @@ class FleetConfig:
     # merge_age_frames old, closer than merge_dist_m.
     merge_frames: int = 3
     merge_age_frames: int = 2
+    # A robot whose newest message is older than the frame before ours reaches us late (a
+    # loaded host, a slow link): its reports' age windows (merge_age_frames, here and in the
+    # let-go rule) start that much earlier, by up to this long. Without it, reports 0.2 s
+    # late were never fresh and every robot kept its own ids (IDF1 0.99 -> 0.79, agreement
+    # 0.98 -> 0.54, 4 robots in different clothes; docs/association.md).
+    max_report_lag_s: float = 1.0
     merge_dist_m: float = 1.0
     # Same-dressed workers close together fit more than one id: a new track (or a merge) takes
     # an id only when every other explanation, ids held by our own tracks included, costs at
@@ -160,6 +172,8 @@ class FleetConfig:
     def __post_init__(self) -> None:
         if self.dt_s <= 0 or self.memory_s <= 0 or self.merge_frames < 1:
             raise ValueError("dt_s and memory_s must be positive, merge_frames >= 1")
+        if self.max_report_lag_s < 0:
+            raise ValueError(f"max_report_lag_s must be >= 0, got {self.max_report_lag_s}")
         if self.claim_gap_s <= 0:
             raise ValueError(f"claim_gap_s must be positive, got {self.claim_gap_s}")
         if self.pair_miss_nats <= 0 or self.ambiguity_nats < 0:
@@ -241,6 +255,10 @@ class FleetIds:
         # Per other robot, its newest frame among the stored reports and those of that frame
         # by id: what the pairings read, kept by _store instead of a pass over every entry.
         self._newest: dict[str, tuple[int, dict[int, TrackReport]]] = {}
+        # Per other robot, the newest frame it was heard at (reports of nobody too) and those
+        # waiting for our next frame: how late its messages reach us (_window_start).
+        self._heard: dict[str, int] = {}
+        self._pending_heard: dict[str, int] = {}
         self._merge_runs: dict[tuple[int, int], int] = {}
         self._terms: _FrameTerms | None = None  # during assign() only
         self.minted = 0
@@ -258,19 +276,33 @@ class FleetIds:
         self.entries.clear()
         self._pending.clear()
         self._newest.clear()
+        self._heard.clear()
+        self._pending_heard.clear()
         self._merge_runs.clear()
 
     # -- reports in --------------------------------------------------------------------------
 
-    def receive(self, reports: Iterable[TrackReport]) -> None:
-        """Other robots' reports; used from the first own frame after theirs."""
+    def receive(self, reports: Iterable[TrackReport],
+                frames: Mapping[str, int] | None = None) -> None:
+        """Other robots' reports; used from the first own frame after theirs. ``frames``:
+        the frame of each robot's message they came in, robots that report nobody too (a
+        ``seen``'s frame): how late each robot's messages reach us; without it, none is
+        taken for late."""
         self._pending.extend(r for r in reports if r.robot != self.robot)
+        for robot, f in (frames or {}).items():
+            if robot != self.robot and f > self._pending_heard.get(robot, -1):
+                self._pending_heard[robot] = int(f)
         # A robot whose own frames stopped (camera gone) still hears the others: keep the
         # newest reports only, or the buffer would grow for as long as it runs.
         if len(self._pending) > MAX_PENDING:
             del self._pending[:len(self._pending) - MAX_PENDING]
 
     def _apply_pending(self, frame: int) -> None:
+        for robot, f in list(self._pending_heard.items()):
+            if f < frame:
+                del self._pending_heard[robot]
+                if f > self._heard.get(robot, -1):
+                    self._heard[robot] = f
         keep = []
         for rep in self._pending:
             if rep.frame >= frame:
@@ -362,7 +394,6 @@ class FleetIds:
         tracks = [t for t in matched if t.id in self.held]
         if not tracks:
             return {}
-        oldest = frame - cfg.merge_age_frames
         out: dict[str, Pairing] = {}
         track_ids = [t.id for t in tracks]
         terms = self._terms if self._terms is not None and self._terms.frame == frame else \
@@ -372,7 +403,7 @@ class FleetIds:
         # and the merge rule may need to follow it there (its birth decides, not our alias).
         for r in sorted(self._newest):
             last, by_id = self._newest[r]
-            if last < oldest:
+            if last < self._window_start(r, frame):
                 continue
             # As the ids hold them (an id forgotten since takes its reports along).
             reps = [by_id[h] for h in sorted(by_id)
@@ -550,7 +581,7 @@ class FleetIds:
                 continue
             mine = (self.since.get(t.id, frame), self.robot)
             for r, rep in e.reports.items():
-                if r == self.robot or rep.frame < frame - cfg.merge_age_frames:
+                if r == self.robot or rep.frame < self._window_start(r, frame):
                     continue
                 # Elsewhere: it does not fit our track, or it is confidently another one's.
                 pairing = pairings.get(r)
@@ -627,6 +658,15 @@ class FleetIds:
             return False
         return any(r in ez.reports and ez.reports[r].frame == rep.frame
                    for r, rep in ey.reports.items())
+
+    def _window_start(self, robot: str, frame: int) -> int:
+        """The oldest frame of ``robot``'s reports that still counts as fresh at ``frame``:
+        merge_age_frames back, and as much earlier as its newest message is late (heard
+        before the frame before ours; at most max_report_lag_s)."""
+        heard = self._heard.get(robot)
+        lag = 0 if heard is None else (frame - 1) - heard
+        lag = min(max(lag, 0), round(self.cfg.max_report_lag_s / self.cfg.dt_s))
+        return frame - self.cfg.merge_age_frames - lag
 
     def _pose_var(self, t: Track) -> float:
         """Variance (m^2, per axis) that this robot's pose error adds to track ``t``."""

@@ -11,7 +11,7 @@ and the peers' messages are keyed by.
 from __future__ import annotations
 
 import copy
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,9 +47,11 @@ class RobotIdentity:
         self.tracker.reset()
         self.fleet.reset()
 
-    def receive(self, reports: Iterable[TrackReport]) -> None:
-        """Other robots' track reports (any frame; each is used from the next own frame)."""
-        self.fleet.receive(reports)
+    def receive(self, reports: Iterable[TrackReport],
+                frames: Mapping[str, int] | None = None) -> None:
+        """Other robots' track reports (any frame; each is used from the next own frame) and
+        the frame of each robot's message they came in (:meth:`FleetIds.receive`)."""
+        self.fleet.receive(reports, frames)
 
     def process(self, obs: FrameObservation) -> IdentifiedFrame:
         if obs.robot != self.robot:

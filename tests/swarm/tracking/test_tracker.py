@@ -142,6 +142,42 @@ def test_merge_moves_to_the_older_id_after_merge_frames():
     assert seen[2][1] == {mine: older}
 
 
+@pytest.mark.parametrize(("late_frames", "told", "merges"),
+                         [(4, True, True), (4, False, False), (12, True, False)])
+def test_merge_waits_for_reports_that_come_late_when_told_how_late(late_frames, told, merges):
+    # r2's messages reach us late_frames after their frame (a loaded host): its reports are
+    # older than merge_age_frames, but they are the newest r2 has sent. Told the frame of
+    # its newest message, r1 counts them fresh, up to max_report_lag_s (1 s, 10 frames).
+    f = FleetIds("r1", FleetConfig(merge_frames=3, merge_age_frames=2))
+    t = _track(1, 3.0, 3.0)
+    (mine,), _, _ = f.assign(0, [t], [t])
+    older = 5
+    got = []
+    for k in range(1, 25):
+        sent = k - 1 - late_frames
+        if sent >= 0:
+            f.receive([_report("r2", sent, older, 3.05, 3.0, born=-10)],
+                      {"r2": sent} if told else None)
+        ids, _, _ = f.assign(k, [t], [t])
+        got.append(ids[0])
+    assert (got[-1] == older) is merges
+    assert got[0] == mine
+
+
+def test_a_robot_heard_reporting_nobody_is_not_late():
+    # r2 reported our worker at frame 0, then (frames 1..) reports nobody: it is heard on
+    # time, so its old report ages out as before and is not taken for a late one.
+    f = FleetIds("r1", FleetConfig(merge_age_frames=2))
+    f.receive([_report("r2", 0, 777, 3.0, 3.0)], {"r2": 0})
+    for k in range(1, 6):
+        f.receive([], {"r2": k})
+        f._apply_pending(k + 1)
+        assert f._window_start("r2", k + 1) == k + 1 - 2
+    f.receive([], {"r2": 3})  # an older message arriving after the newer ones: no effect
+    f._apply_pending(7)
+    assert f._heard["r2"] == 5
+
+
 def test_the_younger_claim_lets_an_id_go_when_another_robot_reports_it_elsewhere():
     f = FleetIds("r1", FleetConfig(conflict_frames=2))
     f.receive([_report("r2", 0, 999, 9.0, 9.0, since=0)])
