@@ -45,7 +45,7 @@ def test_the_command_writes_a_row_per_scenario(tmp_path, bank_path):
     r = subprocess.run(
         [sys.executable, "-m", "swarm_cli.main", "eval", "association", "--episodes", "1",
          "--seconds", "6", "--humans", "2", "--scenario", "1", "--same-clothes",
-         "--weights", bank_path, "--json", str(out)],
+         "--report-delay-ms", "200", "--weights", bank_path, "--json", str(out)],
         capture_output=True, text=True, timeout=280, cwd=str(ROOT))
     assert r.returncode == 0, r.stderr[-2000:]
     assert "| 1 |" in r.stdout
@@ -54,3 +54,16 @@ def test_the_command_writes_a_row_per_scenario(tmp_path, bank_path):
     for k in ("idf1", "mota", "agreement", "consensus", "consensus_oracle"):
         assert 0.0 <= row[k] <= 1.0, (k, row[k])
     assert row["id_switches"] >= 0 and row["ids_minted"] >= 1
+    assert row["config"]["report_delay_ms"] == 200 and "reports 200 ms late" in r.stdout
+
+
+def test_the_report_delay_is_whole_frames_and_refused_out_of_range(capsys):
+    from sim_bridge.association_eval import AssociationEvalConfig
+    from swarm_cli.main import main
+
+    assert AssociationEvalConfig(report_delay_ms=300).report_delay_frames == 3
+    assert AssociationEvalConfig(report_delay_ms=40).report_delay_frames == 0
+    with pytest.raises(ValueError, match="report delay"):
+        AssociationEvalConfig(report_delay_ms=-100)
+    assert main(["eval", "association", "--report-delay-ms", "-100"]) == 2
+    assert "report delay must be within" in capsys.readouterr().err
