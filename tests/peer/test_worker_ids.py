@@ -76,3 +76,44 @@ def test_stats_count_what_the_rules_did():
     assert st["identity"] == "track" and st["minted"] + st["adopted"] >= 1
     assert len(st["held"]) <= st["tracks"] and st["known_ids"] >= len(st["held"])
     assert WorkerIds("r1", "frame").stats() == {"identity": "frame"}
+
+
+def _agreement_with_late_seen(late_frames: int, frames: int = 60) -> float:
+    """Share of (frame, worker) pairs seen by two robots or more, over the last 20 frames,
+    in which they use one fleet id, when every `seen` reaches the others late_frames late."""
+    w = World(scenario=1, num_robots=3, num_humans=2, ids="anonymous", pose_noise=(0.1, 2.0))
+    wf = w.reset(seed=7)
+    ids = {r: WorkerIds(r) for r in w.robot_ids}
+    in_flight: list[list] = []
+    shared = agreed = 0
+    for k in range(frames):
+        names: dict[int, set[int]] = {}
+        seers: dict[int, int] = {}
+        sent = []
+        for i, o in enumerate(wf.observations):
+            own = ids[o.robot].own_frame(o, 1.0)
+            sent.append(decode_seen(encode(own.seen)))
+            for h, row in own.rows.items():
+                worker = int(wf.det_truth[i][row])
+                names.setdefault(worker, set()).add(h)
+                seers[worker] = seers.get(worker, 0) + 1
+        if k >= frames - 20:
+            both = [wk for wk, n in seers.items() if n >= 2]
+            shared += len(both)
+            agreed += sum(len(names[wk]) == 1 for wk in both)
+        in_flight.append(sent)
+        if len(in_flight) > late_frames:
+            for msg in in_flight.pop(0):
+                for r in ids:
+                    if msg.robot != r:
+                        ids[r].receive(msg)
+        wf = w.step()
+    assert shared > 0
+    return agreed / shared
+
+
+def test_robots_agree_on_the_names_when_the_seen_messages_come_late():
+    # 0.4 s late is past the merge rule's 2-frame window: each seen's frame tells the rules
+    # how late the robot is (swarm/tracking/fleet.py, "Fresh"), and the ids still converge.
+    assert _agreement_with_late_seen(0) >= 0.9
+    assert _agreement_with_late_seen(4) >= 0.9
