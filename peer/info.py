@@ -16,7 +16,7 @@ Any Zenoh tool can read it (``z_get -s 'swarm/default/robot/*/info'``). Keys:
   rx, tx                         messages taken in / published, per kind
   latency_ms                     frame publication -> decision, {p50, p99, n}
   detector                       what produces this robot's frames (picks the bank)
-  drop, deadline_ms, vote_deadline_ms, late_frames, uptime_s, queries
+  drop, delay_ms, deadline_ms, vote_deadline_ms, late_frames, uptime_s, queries
   started_unix                   when this process started (unix s; the younger of two
                                  holders of one robot id yields, peer/identity.py)
   conflict                       null, or {other_zid, other_started_unix, publishing,
@@ -55,6 +55,7 @@ def build_info(engine: Any, zid: str | None = None, queries: int = 0,
         "decisions": {str(h): d for h, d in sorted(engine.last_decision.items())},
         "detector": cfg.detector,
         "drop": cfg.drop,
+        "delay_ms": cfg.delay_ms,
         "deadline_ms": cfg.deadline_ms,
         "vote_deadline_ms": cfg.vote_deadline_ms,
         "late_frames": cfg.late_frames,

@@ -42,6 +42,7 @@ from codec import (
     vote_sub,
 )
 from peer import guard as G
+from peer.delay_line import DelayLine
 from peer.engine import Engine
 from peer.identity import ClashWatch, ask_info, parse_info_reply
 from peer.inbox import DATA, Inbox
@@ -89,6 +90,10 @@ class PeerNode:
         self._snapshot_t = 0.0
         # ROS 2 in and out (peer/ros2_link.py), when cfg.ros2 is set.
         self.ros2: Any = None
+        # --delay-ms: the other robots' samples wait here first (an emulated slow link).
+        self.delay = DelayLine(self.cfg.delay_ms / 1000.0, MAX_DATA_QUEUE) \
+            if self.cfg.delay_ms > 0 else None
+        self.delay_shed = 0  # shed because the delay line was full (the loop's own count)
 
     # -- Zenoh callbacks: enqueue (or answer from the snapshot), never block -----------------
     def _on_live(self, sample: Any) -> None:
@@ -170,7 +175,8 @@ class PeerNode:
             # The token last: "alive" means ready to take frames, embeddings and votes.
             token = liv.declare_token(alive_key(cfg.fleet, cfg.robot))
             eng.events.started({"fleet": cfg.fleet, "zid": self.zid, "drop": cfg.drop,
-                                "seed": cfg.seed, "models": _safe_versions(eng)})
+                                "delay_ms": cfg.delay_ms, "seed": cfg.seed,
+                                "models": _safe_versions(eng)})
             if eng.events.failed is not None:
                 return self._output_failed()
             if ready is not None:
@@ -220,7 +226,13 @@ class PeerNode:
             dl = eng.next_deadline()
             now = time.monotonic()
             timeout = WAIT_SLICE_S if dl is None else min(WAIT_SLICE_S, max(0.0, dl - now))
+            if self.delay is not None and self.delay.next_due() is not None:
+                timeout = min(timeout, max(0.0, self.delay.next_due() - now))
             control, data = self.inbox.take(timeout)
+            if self.delay is not None:
+                t = time.monotonic()
+                self.delay_shed += self.delay.push(data, t)
+                data = self.delay.pop_due(t)
             if control or data:
                 self._handle(control, data)  # advances whatever those messages complete
             if dl is not None and time.monotonic() >= dl:
@@ -279,8 +291,8 @@ class PeerNode:
             log.debug("%s: clash check failed", self.cfg.robot, exc_info=True)
 
     def _counters(self) -> dict[str, Any]:
-        if self.overload:
-            self.engine.guard.by_reason[G.OVERLOAD] = self.overload
+        if self.overload or self.delay_shed:
+            self.engine.guard.by_reason[G.OVERLOAD] = self.overload + self.delay_shed
         out = self.engine.counters()
         if self.muted:
             out["muted"] = self.muted

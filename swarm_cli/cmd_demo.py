@@ -38,6 +38,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="frames per second, at most the contract's 10 (a slower clock for "
                         "a fleet larger than the machine carries at 10 Hz)")
     p.add_argument("--drop", type=float, default=0.3, help="loss probability per message")
+    p.add_argument("--delay-ms", type=float, default=0.0, metavar="MS",
+                   help="every robot holds the others' messages MS before handling them (an "
+                        "emulated slow link; default 0)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the summary")
     p.add_argument("--port", type=int, default=7447, help="r1 listens on tcp/127.0.0.1:PORT")
@@ -68,6 +71,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from peer.delay_line import MAX_DELAY_MS
     from peer.launch import port_free
 
     try:
@@ -87,6 +91,9 @@ def run(args: argparse.Namespace) -> int:
     if not 0.0 <= args.drop <= 1.0:
         print("swarm demo: --drop must be within [0, 1]", file=sys.stderr)
         return 2
+    if not 0.0 <= args.delay_ms <= MAX_DELAY_MS:
+        return usage_error("demo", f"--delay-ms must be within [0, {MAX_DELAY_MS:g}], got "
+                                   f"{args.delay_ms}")
     if not args.seconds > 0:
         return usage_error("demo", f"--seconds must be > 0, got {args.seconds}")
     if not 0.0 < args.rate <= 10.0:
@@ -187,6 +194,7 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
                                          lambda s: truth_raw.append(s.payload.to_bytes()))
         print(f"peers up in {time.time() - t_start:.1f} s; sim: scenario {spec.scenario}, "
               f"{spec.humans} human(s), {spec.seconds:g} s, drop {spec.drop}, "
+              f"{f'messages {args.delay_ms:g} ms late, ' if args.delay_ms else ''}"
               f"detector {cam.detector}, ids {world.ids}, pose noise "
               f"{world.pose_noise_m:g} m / {world.pose_noise_deg:g} deg", flush=True)
         swarm.start_sim()
@@ -212,8 +220,9 @@ def _run(args: argparse.Namespace, cam: CameraOptions, weights: str | None,
     summary = summarize(spec.robot_ids, events, truth, views=views, drop=spec.drop,
                         seconds=spec.seconds,
                         extra={"scenario": spec.scenario, "humans": spec.humans,
-                               "seed": spec.seed, "detector": cam.detector,
-                               "blur": cam.blur_kernel_px, "noise": cam.noise_std_8bit,
+                               "seed": spec.seed, "delay_ms": args.delay_ms,
+                               "detector": cam.detector, "blur": cam.blur_kernel_px,
+                               "noise": cam.noise_std_8bit,
                                "degrade_robots": list(cam.degrade_robots),
                                "ids": world.ids,
                                "pose_noise": [world.pose_noise_m, world.pose_noise_deg],
@@ -303,6 +312,7 @@ def swarm_spec(args: argparse.Namespace, cam: CameraOptions, weights: str | None
                      fleet=args.fleet, weights=weights,
                      peer_args=["--detector", cam.detector, "--identity",
                                 "frame" if world.ids == "oracle" else "track", *ros2_peer,
+                                *(["--delay-ms", f"{args.delay_ms:g}"] if args.delay_ms else []),
                                 *args.peer_arg],
                      sim_args=["--rate", f"{args.rate:g}", *cam.argv(), *world.argv(),
                                *ros2_sim, "--frame-gap-ms", f"{demo_frame_gap_ms(args.robots):g}"])

@@ -35,6 +35,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--fleet", default="default", help="fleet name (default: %(default)s)")
     p.add_argument("--drop", type=float, default=0.0, metavar="P",
                    help="drop each incoming message from another robot with probability P")
+    p.add_argument("--delay-ms", type=float, default=0.0, metavar="MS",
+                   help="hold each incoming message from another robot MS before handling it "
+                        "(an emulated slow link; default 0)")
     p.add_argument("--seed", type=int, default=0, help="seed of the drop draws")
     p.add_argument("--weights", default=None,
                    help="model bank: .npz (NumPy only) or .pt (loads torch); default "
@@ -115,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
         robot = member.id if member is not None else args.robot
         if robot is None:
             raise ValueError("--robot is required (or --secure DIR: the certificate names it)")
-        cfg = PeerConfig(robot=robot, fleet=args.fleet, drop=args.drop, seed=args.seed,
+        cfg = PeerConfig(robot=robot, fleet=args.fleet, drop=args.drop, delay_ms=args.delay_ms,
+                         seed=args.seed,
                          weights=args.weights, log_json=args.log_json,
                          deadline_ms=args.deadline_ms, vote_deadline_ms=args.vote_deadline_ms,
                          grace_ms=args.grace_ms, late_frames=args.late_frames,
