@@ -226,8 +226,9 @@ class PeerNode:
             dl = eng.next_deadline()
             now = time.monotonic()
             timeout = WAIT_SLICE_S if dl is None else min(WAIT_SLICE_S, max(0.0, dl - now))
-            if self.delay is not None and self.delay.next_due() is not None:
-                timeout = min(timeout, max(0.0, self.delay.next_due() - now))
+            due = self.delay.next_due() if self.delay is not None else None
+            if due is not None:
+                timeout = min(timeout, max(0.0, due - now))
             control, data = self.inbox.take(timeout)
             if self.delay is not None:
                 t = time.monotonic()

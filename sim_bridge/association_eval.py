@@ -36,6 +36,7 @@ import numpy as np
 
 from sim_bridge.association_errors import Event, naming_report
 from sim_bridge.episodes import EpisodeSpec
+from sim_bridge.humans import DT_S
 from sim_bridge.mot_score import MotEvents, mot_metrics
 from swarm.bundle import ModelBank
 from swarm.consensus import SimpleVote, consensus
@@ -45,7 +46,7 @@ from swarm.tracking import RobotIdentity
 
 log = logging.getLogger(__name__)
 
-FRAME_MS = 100.0  # the world's frame period
+FRAME_MS = DT_S * 1000.0  # the world's frame period
 MAX_REPORT_DELAY_MS = 10_000.0
 
 

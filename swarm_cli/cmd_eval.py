@@ -291,7 +291,7 @@ def _ceiling_cell(row: dict[str, Any]) -> str:
 
 
 def run_association(args: argparse.Namespace) -> int:
-    from sim_bridge.association_eval import AssociationEvalConfig, evaluate_association
+    from sim_bridge.association_eval import FRAME_MS, AssociationEvalConfig, evaluate_association
     from swarm.bundle import ModelBank
 
     try:
@@ -306,10 +306,11 @@ def run_association(args: argparse.Namespace) -> int:
         return 2
     t0 = time.perf_counter()
     rows = evaluate_association(ModelBank.load(args.weights), cfg)
+    late = f", reports {cfg.report_delay_frames * FRAME_MS:g} ms late" \
+        if cfg.report_delay_ms else ""
     print(f"Association, {cfg.humans} workers{' dressed alike' if cfg.same_clothes else ''}, "
           f"{cfg.robots} robots, pose noise {cfg.pose_noise_m:g} m / {cfg.pose_noise_deg:g} "
-          f"deg, {cfg.episodes} episodes per scenario, seed {cfg.seed}"
-          f"{f', reports {cfg.report_delay_frames * 100} ms late' if cfg.report_delay_ms else ''} "
+          f"deg, {cfg.episodes} episodes per scenario, seed {cfg.seed}{late} "
           f"({time.perf_counter() - t0:.0f} s)")
     print("| Scenario | IDF1 | MOTA | id switches | agreement | consensus | consensus (oracle) |")
     print("|---|---|---|---|---|---|---|")

@@ -259,6 +259,7 @@ class FleetIds:
         # waiting for our next frame: how late its messages reach us (_window_start).
         self._heard: dict[str, int] = {}
         self._pending_heard: dict[str, int] = {}
+        self._max_lag_frames = round(self.cfg.max_report_lag_s / self.cfg.dt_s)
         self._merge_runs: dict[tuple[int, int], int] = {}
         self._terms: _FrameTerms | None = None  # during assign() only
         self.minted = 0
@@ -665,7 +666,7 @@ class FleetIds:
         before the frame before ours; at most max_report_lag_s)."""
         heard = self._heard.get(robot)
         lag = 0 if heard is None else (frame - 1) - heard
-        lag = min(max(lag, 0), round(self.cfg.max_report_lag_s / self.cfg.dt_s))
+        lag = min(max(lag, 0), self._max_lag_frames)
         return frame - self.cfg.merge_age_frames - lag
 
     def _pose_var(self, t: Track) -> float:

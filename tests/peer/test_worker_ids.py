@@ -11,6 +11,14 @@ from peer.worker_ids import WorkerIds, reports_of
 from sim_bridge.world import World
 
 
+def _deliver(ids: dict[str, WorkerIds], msgs: list) -> None:
+    """Every robot receives the others' seen messages."""
+    for msg in msgs:
+        for r, ident in ids.items():
+            if msg.robot != r:
+                ident.receive(msg)
+
+
 def _errors(world: World, mode: str, frames: int = 30) -> tuple[list[float], WorkerIds]:
     wf = world.reset(seed=3)
     idents = {r: WorkerIds(r, mode) for r in world.robot_ids}
@@ -27,10 +35,7 @@ def _errors(world: World, mode: str, frames: int = 30) -> tuple[list[float], Wor
                 assert o.classes[d] == 0 and own.obs.tracks[d] == h
                 errs.append(float(np.hypot(*(p - truth[int(wf.det_truth[i][d])]))))
             assert (msg.std > 0).all()
-        for r in idents:
-            for msg in sent:
-                if msg.robot != r:
-                    idents[r].receive(msg)
+        _deliver(idents, sent)
         wf = world.step()
     return errs, idents
 
@@ -67,10 +72,7 @@ def test_stats_count_what_the_rules_did():
     ids = {r: WorkerIds(r) for r in w.robot_ids}
     for _ in range(20):
         seen = [ids[o.robot].own_frame(o, 1.0).seen for o in wf.observations]
-        for r in ids:
-            for m in seen:
-                if m.robot != r:
-                    ids[r].receive(m)
+        _deliver(ids, seen)
         wf = w.step()
     st = ids["r1"].stats()
     assert st["identity"] == "track" and st["minted"] + st["adopted"] >= 1
@@ -103,10 +105,7 @@ def _agreement_with_late_seen(late_frames: int, frames: int = 60) -> float:
             agreed += sum(len(names[wk]) == 1 for wk in both)
         in_flight.append(sent)
         if len(in_flight) > late_frames:
-            for msg in in_flight.pop(0):
-                for r in ids:
-                    if msg.robot != r:
-                        ids[r].receive(msg)
+            _deliver(ids, in_flight.pop(0))
         wf = w.step()
     assert shared > 0
     return agreed / shared
