@@ -94,6 +94,9 @@ class FramePublisher:
         self.stop = threading.Event()
         self.done = threading.Event()
         self.sent = 0
+        # Frame index -> wall time it went out: a test can ask about frames, not about when
+        # a (possibly busy) peer got round to logging them.
+        self.sent_at: dict[int, float] = {}
         self.on_frame = on_frame
         self.thread = threading.Thread(target=self._run, daemon=True)
 
@@ -112,6 +115,7 @@ class FramePublisher:
                 if self.on_frame is not None:
                     self.on_frame(i)
                 now = time.time()
+                self.sent_at[i] = now
                 for r, msg in fr.items():
                     # With source info, as the sim: the peers follow this frame source.
                     put_with_source(pubs[r], msg if isinstance(msg, bytes) else
@@ -122,6 +126,13 @@ class FramePublisher:
                 with contextlib.suppress(Exception):
                     p.undeclare()
             self.done.set()
+
+    def ours(self, event: dict[str, Any]) -> bool:
+        """Whether a peer's event on a frame is about one of these frames: read after this
+        publisher sent that frame index (a test's publisher reuses the indices of the one
+        before, whose last decisions may still be on their way)."""
+        sent = self.sent_at.get(event["frame"])
+        return sent is not None and event["_rx"] >= sent
 
     def join(self, timeout: float) -> None:
         self.done.wait(timeout)

@@ -299,18 +299,19 @@ def test_watch_once_shows_the_fleet(swarm):
     assert "human 1:" in text and "collective-4" in text, text
 
 
-def _modes_after(proc: Child, t: float) -> set[str]:
-    return {e["mode"] for e in decisions(proc, t) if e["seen"]}
+def _decisions_on_frames_after(proc: Child, pub: FramePublisher, t: float) -> list[dict]:
+    """This robot's decisions on frames ``pub`` published after ``t``: by frame, not by when
+    the decision was logged, which a loaded machine may do late."""
+    return [e for e in proc.kind("decision") if pub.ours(e) and pub.sent_at[e["frame"]] > t]
 
 
 def test_killed_peer_makes_the_others_fall_back_and_rejoins(swarm):
     s = swarm.session
     pub = FramePublisher(s, _synthetic(160)).start()  # 16 s, every robot sees human 1
     try:
-        t_ok = time.time()
         for r in ROBOTS:
-            swarm.procs[r].wait_for(lambda ev, t=t_ok: any(
-                e["event"] == "decision" and e["_rx"] > t and e["mode"] == "collective-4"
+            swarm.procs[r].wait_for(lambda ev: any(
+                e["event"] == "decision" and pub.ours(e) and e["mode"] == "collective-4"
                 for e in ev), 10)
         victim = swarm.procs["r4"]
         t_kill = time.time()
@@ -321,25 +322,33 @@ def test_killed_peer_makes_the_others_fall_back_and_rejoins(swarm):
                                [x for x in ROBOTS[:3] if x != r] for r in ROBOTS[:3]), 5,
                    every=0.2)
         assert time.time() - t_kill < 5
-        # No collective-4 from 1.5 s after the kill on: the survivors fell back.
+        # No collective-4 on the frames published from 1.5 s after the kill on: the
+        # survivors fell back.
         t_check = t_kill + 1.5
         for r in ROBOTS[:3]:
-            swarm.procs[r].wait_for(lambda ev, t=t_check + 1.0: any(
-                e["event"] == "decision" and e["_rx"] > t for e in ev), 10)
-            modes = _modes_after(swarm.procs[r], t_check)
-            assert modes and "collective-4" not in modes, (r, modes)
+            swarm.procs[r].wait_for(lambda ev: any(
+                e["event"] == "decision" and pub.ours(e) and pub.sent_at[e["frame"]] > t_check + 1
+                for e in ev), 10)
+            after = [e for e in _decisions_on_frames_after(swarm.procs[r], pub, t_check)
+                     if e["seen"]]
+            modes = {e["mode"] for e in after}
+            assert modes and "collective-4" not in modes, (
+                r, [(e["frame"], e["mode"], e["voters"]) for e in after])
             assert "collective-3" in modes, (r, modes)
         assert swarm.procs["r1"].p.poll() is None  # nobody else died
         # Restart r4: back to collective-4.
         swarm.start("r4").wait_for(lambda ev: any(e["event"] == "start" for e in ev), 60)
         t_back = time.time()
         for r in ROBOTS:
-            swarm.procs[r].wait_for(lambda ev, t=t_back: any(
-                e["event"] == "decision" and e["_rx"] > t and e["mode"] == "collective-4"
-                for e in ev), 10)
+            swarm.procs[r].wait_for(lambda ev: any(
+                e["event"] == "decision" and e["mode"] == "collective-4" and pub.ours(e)
+                and pub.sent_at[e["frame"]] > t_back for e in ev), 10)
     finally:
         pub.stop.set()
         pub.join(5)
+        if swarm.procs["r4"].p.poll() is not None:  # failed before the restart: the tests
+            swarm.start("r4").wait_for(                # after this one want four robots
+                lambda ev: any(e["event"] == "start" for e in ev), 60)
 
 
 def test_sigint_exits_zero_and_the_token_goes(swarm):
