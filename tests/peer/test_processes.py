@@ -307,7 +307,9 @@ def _decisions_on_frames_after(proc: Child, pub: FramePublisher, t: float) -> li
 
 def test_killed_peer_makes_the_others_fall_back_and_rejoins(swarm):
     s = swarm.session
-    pub = FramePublisher(s, _synthetic(160)).start()  # 16 s, every robot sees human 1
+    # Every robot sees human 1; 30 s of frames, stopped at the end: a restart on a slow host
+    # must not outlast them.
+    pub = FramePublisher(s, _synthetic(300)).start()
     try:
         for r in ROBOTS:
             swarm.procs[r].wait_for(lambda ev: any(
