@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from codec import ID_PATTERN
-from peer.delay_line import MAX_DELAY_MS
+from peer.delay_line import check_delay_ms
 from swarm.detector_spec import parse_detector
 
 # Robot and fleet ids become single key-expression chunks (the codec's ID_PATTERN).
@@ -73,10 +73,7 @@ class PeerConfig:
         if not (0.0 <= float(self.drop) <= 1.0):
             raise ValueError(f"--drop must be within [0, 1], got {self.drop}")
         self.drop = float(self.drop)
-        if not (0.0 <= float(self.delay_ms) <= MAX_DELAY_MS):
-            raise ValueError(f"--delay-ms must be within [0, {MAX_DELAY_MS:g}], got "
-                             f"{self.delay_ms}")
-        self.delay_ms = float(self.delay_ms)
+        self.delay_ms = check_delay_ms(self.delay_ms)
         if int(self.seed) < 0:
             raise ValueError(f"--seed must be >= 0, got {self.seed}")
         self.seed = int(self.seed)

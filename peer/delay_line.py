@@ -17,11 +17,18 @@ from typing import Any
 MAX_DELAY_MS = 10_000.0
 
 
+def check_delay_ms(ms: float) -> float:
+    """``--delay-ms`` as a float within [0, MAX_DELAY_MS] (0: no delay line), else a
+    ValueError naming the flag."""
+    if not 0.0 <= float(ms) <= MAX_DELAY_MS:
+        raise ValueError(f"--delay-ms must be within [0, {MAX_DELAY_MS:g}], got {ms}")
+    return float(ms)
+
+
 class DelayLine:
     def __init__(self, delay_s: float, max_items: int) -> None:
-        if not 0.0 < delay_s <= MAX_DELAY_MS / 1000.0:
-            raise ValueError(f"delay must be within (0, {MAX_DELAY_MS:g}] ms, got "
-                             f"{delay_s * 1000:g}")
+        if check_delay_ms(delay_s * 1000.0) == 0.0:
+            raise ValueError("a delay line needs a delay > 0")
         if max_items < 1:
             raise ValueError(f"max_items must be >= 1, got {max_items}")
         self.delay_s = delay_s

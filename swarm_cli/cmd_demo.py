@@ -71,7 +71,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from peer.delay_line import MAX_DELAY_MS
+    from peer.delay_line import check_delay_ms
     from peer.launch import port_free
 
     try:
@@ -91,9 +91,10 @@ def run(args: argparse.Namespace) -> int:
     if not 0.0 <= args.drop <= 1.0:
         print("swarm demo: --drop must be within [0, 1]", file=sys.stderr)
         return 2
-    if not 0.0 <= args.delay_ms <= MAX_DELAY_MS:
-        return usage_error("demo", f"--delay-ms must be within [0, {MAX_DELAY_MS:g}], got "
-                                   f"{args.delay_ms}")
+    try:
+        check_delay_ms(args.delay_ms)
+    except ValueError as exc:
+        return usage_error("demo", str(exc))
     if not args.seconds > 0:
         return usage_error("demo", f"--seconds must be > 0, got {args.seconds}")
     if not 0.0 < args.rate <= 10.0:
