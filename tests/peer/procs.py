@@ -127,12 +127,13 @@ class FramePublisher:
                     p.undeclare()
             self.done.set()
 
-    def ours(self, event: dict[str, Any]) -> bool:
-        """Whether a peer's event on a frame is about one of these frames: read after this
-        publisher sent that frame index (a test's publisher reuses the indices of the one
-        before, whose last decisions may still be on their way)."""
+    def ours(self, event: dict[str, Any], sent_after: float = 0.0) -> bool:
+        """Whether a peer's event on a frame is about one of these frames, sent after
+        ``sent_after`` (wall time): read after this publisher sent that frame index (a test's
+        publisher reuses the indices of the one before, whose last decisions may still be on
+        their way)."""
         sent = self.sent_at.get(event["frame"])
-        return sent is not None and event["_rx"] >= sent
+        return sent is not None and event["_rx"] >= sent and sent > sent_after
 
     def join(self, timeout: float) -> None:
         self.done.wait(timeout)

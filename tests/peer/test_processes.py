@@ -302,7 +302,7 @@ def test_watch_once_shows_the_fleet(swarm):
 def _decisions_on_frames_after(proc: Child, pub: FramePublisher, t: float) -> list[dict]:
     """This robot's decisions on frames ``pub`` published after ``t``: by frame, not by when
     the decision was logged, which a loaded machine may do late."""
-    return [e for e in proc.kind("decision") if pub.ours(e) and pub.sent_at[e["frame"]] > t]
+    return [e for e in proc.kind("decision") if pub.ours(e, sent_after=t)]
 
 
 def test_killed_peer_makes_the_others_fall_back_and_rejoins(swarm):
@@ -329,8 +329,7 @@ def test_killed_peer_makes_the_others_fall_back_and_rejoins(swarm):
         t_check = t_kill + 1.5
         for r in ROBOTS[:3]:
             swarm.procs[r].wait_for(lambda ev: any(
-                e["event"] == "decision" and pub.ours(e) and pub.sent_at[e["frame"]] > t_check + 1
-                for e in ev), 10)
+                e["event"] == "decision" and pub.ours(e, sent_after=t_check + 1) for e in ev), 10)
             after = [e for e in _decisions_on_frames_after(swarm.procs[r], pub, t_check)
                      if e["seen"]]
             modes = {e["mode"] for e in after}
@@ -343,8 +342,8 @@ def test_killed_peer_makes_the_others_fall_back_and_rejoins(swarm):
         t_back = time.time()
         for r in ROBOTS:
             swarm.procs[r].wait_for(lambda ev: any(
-                e["event"] == "decision" and e["mode"] == "collective-4" and pub.ours(e)
-                and pub.sent_at[e["frame"]] > t_back for e in ev), 10)
+                e["event"] == "decision" and e["mode"] == "collective-4"
+                and pub.ours(e, sent_after=t_back) for e in ev), 10)
     finally:
         pub.stop.set()
         pub.join(5)
