@@ -20,6 +20,10 @@ robot's vote on each id. The truth (which worker each detection is) is read only
 - ``naming``: where the names go wrong (:mod:`sim_bridge.association_errors`): the IDF1 the
   trackers allow (``idf1_tracks``) and the share of detections named by a second id of their
   worker or by another worker's id, disputed or fleet-wide.
+- ``position_ceiling``: what position alone allows in the same episodes
+  (:mod:`sim_bridge.identity_ceiling`): the IDF1 of an ideal tracker that knows every
+  worker's exact position and names workers who stood together by a coin flip when they
+  part, per resolution in metres ({"0.2": ..., "0.3": ..., "0.5": ...}).
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ import numpy as np
 from sim_bridge.association_errors import Event, naming_report
 from sim_bridge.episodes import EpisodeSpec
 from sim_bridge.humans import DT_S
+from sim_bridge.identity_ceiling import position_ceiling, worker_paths
 from sim_bridge.mot_score import MotEvents, mot_metrics
 from swarm.bundle import ModelBank
 from swarm.consensus import SimpleVote, consensus
@@ -48,6 +53,10 @@ log = logging.getLogger(__name__)
 
 FRAME_MS = DT_S * 1000.0  # the world's frame period
 MAX_REPORT_DELAY_MS = 10_000.0
+
+# Resolutions (m) of the position-only bound in each row: about what one camera's floor
+# placement gives (0.5), what fusing the robots' views might (0.3), perfect fusion (0.2).
+CEILING_RESOLUTIONS_M = (0.2, 0.3, 0.5)
 
 
 @dataclass(frozen=True)
@@ -217,6 +226,12 @@ def evaluate_association(bank: ModelBank, cfg: AssociationEvalConfig) -> list[di
         row["ids_merged"] = sum(s.merged for s in assoc)
         # Where the names go wrong (docs/association.md, "Where the names are lost").
         row["naming"] = naming_report([s.events for s in assoc], cfg.robots)
+        # What position alone allows in these episodes (docs/association.md, "What position
+        # can carry"): the ideal tracker's IDF1 per resolution.
+        world = cfg.spec(sc, oracle=False).world()
+        row["position_ceiling"] = position_ceiling(
+            [worker_paths(world, s, cfg.seconds) for s in seeds], CEILING_RESOLUTIONS_M,
+            seed=cfg.seed)
         row["config"] = asdict(cfg)
         rows.append(row)
     return rows

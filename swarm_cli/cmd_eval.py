@@ -326,6 +326,10 @@ def run_association(args: argparse.Namespace) -> int:
               f"({_pct(n['second_id_fleet_wide'])} fleet-wide), by another worker's id "
               f"{_pct(n['other_worker_id_disputed'] + n['other_worker_id_fleet_wide'])} % "
               f"({_pct(n['other_worker_id_fleet_wide'])} fleet-wide)")
+        bound = ", ".join(f"{v:.3f} at {k} m" for k, v in r["position_ceiling"].items())
+        print(f"scenario {r['scenario']}: position alone, an ideal tracker gets IDF1 {bound} (it "
+              f"knows where every worker is and guesses who is who where two who stood "
+              f"that close part)")
     _write(args, {"rows": rows})
     return 0
 

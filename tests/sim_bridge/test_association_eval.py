@@ -55,6 +55,10 @@ def test_the_command_writes_a_row_per_scenario(tmp_path, bank_path):
         assert 0.0 <= row[k] <= 1.0, (k, row[k])
     assert row["id_switches"] >= 0 and row["ids_minted"] >= 1
     assert row["config"]["report_delay_ms"] == 200 and "reports 200 ms late" in r.stdout
+    bound = row["position_ceiling"]
+    assert set(bound) == {"0.2", "0.3", "0.5"} and all(0.0 < v <= 1.0 for v in bound.values())
+    assert bound["0.2"] >= bound["0.3"] >= bound["0.5"]
+    assert "position alone, an ideal tracker gets IDF1" in r.stdout
 
 
 def test_the_report_delay_is_whole_frames_and_refused_out_of_range(capsys):
