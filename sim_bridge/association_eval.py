@@ -41,7 +41,7 @@ import numpy as np
 from sim_bridge.association_errors import Event, naming_report
 from sim_bridge.episodes import EpisodeSpec
 from sim_bridge.humans import DT_S
-from sim_bridge.identity_ceiling import position_ceiling, worker_paths
+from sim_bridge.identity_ceiling import position_ceiling
 from sim_bridge.mot_score import MotEvents, mot_metrics
 from swarm.bundle import ModelBank
 from swarm.consensus import SimpleVote, consensus
@@ -110,6 +110,9 @@ class EpisodeScore:
     merged: int = 0
     # Every named detection, for sim_bridge.association_errors (identify runs only).
     events: list[Event] = field(default_factory=list)
+    # The workers' true floor positions (frames, workers, 2), for the position-only bound
+    # (identify runs only).
+    paths: np.ndarray | None = None
 
 
 def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool,
@@ -127,9 +130,12 @@ def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool,
     score = EpisodeScore()
     n_frames = round(spec.seconds * 10.0)
     in_flight: deque[tuple[list[Any], dict[str, int]]] = deque()
+    paths = []
     for k in range(n_frames):
         if k > 0:
             wf = world.step()
+        if identify:
+            paths.append([h.xy for h in wf.humans])
         labels = {int(h.id): int(h.label) for h in wf.humans}
         obs_by: dict[str, Any] = {}
         truth_of: dict[str, dict[int, int]] = {}  # robot -> fleet id -> true worker
@@ -189,6 +195,7 @@ def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool,
             pairs = [(w, h) for h, w in truth_of[r].items() if w >= 0]
             score.mot.append((k * R + i, [w for w, _ in pairs], [h for _, h in pairs]))
     if identify:
+        score.paths = np.asarray(paths, dtype=np.float64)
         score.minted = sum(ident[r].fleet.minted for r in robots)
         score.merged = sum(ident[r].fleet.merged for r in robots)
     return score
@@ -228,10 +235,8 @@ def evaluate_association(bank: ModelBank, cfg: AssociationEvalConfig) -> list[di
         row["naming"] = naming_report([s.events for s in assoc], cfg.robots)
         # What position alone allows in these episodes (docs/association.md, "What position
         # can carry"): the ideal tracker's IDF1 per resolution.
-        world = cfg.spec(sc, oracle=False).world()
-        row["position_ceiling"] = position_ceiling(
-            [worker_paths(world, s, cfg.seconds) for s in seeds], CEILING_RESOLUTIONS_M,
-            seed=cfg.seed)
+        row["position_ceiling"] = position_ceiling([s.paths for s in assoc],
+                                                   CEILING_RESOLUTIONS_M, seed=cfg.seed)
         row["config"] = asdict(cfg)
         rows.append(row)
     return rows

@@ -30,7 +30,6 @@ from collections.abc import Sequence
 import numpy as np
 
 from sim_bridge.humans import DT_S
-from sim_bridge.world import World
 
 # (frame at which the two part, worker index a, worker index b)
 Parting = tuple[int, int, int]
@@ -89,7 +88,7 @@ def coin_flip_idf1(frames: int, workers: int, events: Sequence[Parting], draws: 
 
 
 def position_ceiling(trajectories: Sequence[np.ndarray], resolutions_m: Sequence[float],
-                     dt_s: float = 0.1, min_together_s: float = 0.5, draws: int = 256,
+                     dt_s: float = DT_S, min_together_s: float = 0.5, draws: int = 256,
                      seed: int = 0) -> dict[str, float]:
     """The ideal tracker's IDF1 over several episodes (each (T, H, 2)), pooled by
     worker-frames, per resolution: {"0.2": idf1, ...}."""
@@ -106,16 +105,3 @@ def position_ceiling(trajectories: Sequence[np.ndarray], resolutions_m: Sequence
         out[f"{float(res):g}"] = hits / cells if cells else float("nan")
     return out
 
-
-def worker_paths(world: World, seed: int, seconds: float) -> np.ndarray:
-    """(frames, workers, 2) true floor positions of the episode ``seed`` of ``world``: its
-    workers stepped alone (``World.workers``: the same walks, without robots or cameras)."""
-    workers = world.workers(seed)
-    frames = round(seconds / DT_S)
-    xy = np.empty((frames, len(workers), 2))
-    for t in range(frames):
-        if t:
-            for w in workers:
-                w.step()
-        xy[t] = [w.xy for w in workers]
-    return xy
