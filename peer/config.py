@@ -13,6 +13,8 @@ from swarm.detector_spec import parse_detector
 # Robot and fleet ids become single key-expression chunks (the codec's ID_PATTERN).
 _ID = re.compile(ID_PATTERN)
 IDENTITY_MODES = ("track", "frame")
+# How "track" names the workers fleet-wide (swarm/tracking/identify.py NAMINGS).
+NAMINGS = ("replica", "rules")
 
 
 def valid_id(text: str) -> bool:
@@ -61,6 +63,10 @@ class PeerConfig:
     # tracker and the fleet ids the robots agree on; "frame" trusts the frame's `track` ids
     # (the simulator's --ids oracle, or a detector node that already re-identifies).
     identity: str = "track"
+    # With identity "track": "replica" names by the fleet tracker every robot replicates,
+    # "rules" by the naming rules over the robot's own tracks (ablation). One fleet, one
+    # naming: the two read each other's reports differently.
+    naming: str = "replica"
     # Own frames from ROS 2 topics instead of the sim's FrameMsg, and the decisions also as
     # ROS 2 messages (peer/ros2_input.py Ros2InputConfig; None: the native frame path).
     ros2: Any = None
@@ -99,6 +105,8 @@ class PeerConfig:
             raise ValueError("torch_threads must be >= 1")
         if self.identity not in IDENTITY_MODES:
             raise ValueError(f"identity must be one of {IDENTITY_MODES}, got {self.identity!r}")
+        if self.naming not in NAMINGS:
+            raise ValueError(f"--naming must be one of {NAMINGS}, got {self.naming!r}")
         parse_detector(self.detector)  # InputError naming the flag
 
     @property

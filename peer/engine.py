@@ -114,7 +114,7 @@ class Engine:
         self._ready_ms: dict[int, float] = {}  # frame publication -> own embeddings sent
         self._rx_ms: dict[int, float] = {}  # frame publication -> frame taken in
         # Tracker and fleet-wide worker ids (peer/worker_ids.py): frames in, fleet ids out.
-        self.identity = WorkerIds(cfg.robot, cfg.identity)
+        self.identity = WorkerIds(cfg.robot, cfg.identity, cfg.naming)
         self._rows: dict[int, dict[int, int]] = {}  # frame -> fleet id -> own detection row
 
     # -- inputs ------------------------------------------------------------------------------
@@ -259,8 +259,8 @@ class Engine:
             self.errors += 1
             log.exception("%s: identifying the workers of frame %d failed", self.me, frame)
             return obs
+        self.perception.rename(own.renames)
         for old, new in own.renames.items():
-            self.perception.rename(old, new)
             self.events.merge(frame, old, new)
         self._rows[frame] = own.rows
         if len(self._rows) > 64:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -55,7 +56,7 @@ class Perception(Protocol):
 
     def record(self, frame: int, human: int, others: dict[str, np.ndarray]) -> None: ...
 
-    def rename(self, old: int, new: int) -> None: ...
+    def rename(self, renames: Mapping[int, int]) -> None: ...
 
     def reset(self) -> None: ...
 
@@ -125,8 +126,8 @@ class RuntimePerception:
     def record(self, frame: int, human: int, others: dict[str, np.ndarray]) -> None:
         self.rp.record_peers(human, frame, others)
 
-    def rename(self, old: int, new: int) -> None:
-        self.rp.rename(old, new)
+    def rename(self, renames: Mapping[int, int]) -> None:
+        self.rp.rename(renames)
 
     def reset(self) -> None:
         self.rp.reset()

@@ -66,12 +66,12 @@ def reports_of(msg: SeenMsg) -> list[TrackReport]:
 class WorkerIds:
     """One robot's identity step (see the module docstring)."""
 
-    def __init__(self, robot: str, mode: str = "track") -> None:
+    def __init__(self, robot: str, mode: str = "track", naming: str = "replica") -> None:
         if mode not in IDENTITY_MODES:
             raise ValueError(f"identity must be one of {IDENTITY_MODES}, got {mode!r}")
         self.robot = robot
         self.mode = mode
-        self.ident = RobotIdentity(robot) if mode == "track" else None
+        self.ident = RobotIdentity(robot, naming=naming) if mode == "track" else None
 
     def reset(self) -> None:
         if self.ident is not None:
@@ -81,12 +81,8 @@ class WorkerIds:
         """For ``info``: the mode, live tracks and what the fleet-id rules have done so far."""
         if self.ident is None:
             return {"identity": self.mode}
-        f = self.ident.fleet
         return {"identity": self.mode, "tracks": len(self.ident.tracker.tracks),
-                "held": sorted(f.held.values()), "known_ids": len(f.entries),
-                "minted": f.minted, "adopted": f.adopted, "merged": f.merged,
-                "released": f.released, "ambiguous": f.ambiguous,
-                "revived": f.revived}
+                **self.ident.fleet.stats()}
 
     def receive(self, msg: SeenMsg) -> None:
         if self.ident is not None:

@@ -4,7 +4,8 @@ Every robot runs what a peer runs, in process and without loss: its tracker and 
 (:class:`swarm.tracking.RobotIdentity`) on the anonymous frames of a world with pose noise,
 the other robots' track reports of the previous frame, its perception
 (:class:`swarm.runtime.RobotPerception`) keyed by the fleet ids, and the consensus of every
-robot's vote on each id. The truth (which worker each detection is) is read only to score:
+robot's vote on each id. ``fleet_ids`` in each row says which naming ran (``--naming``).
+The truth (which worker each detection is) is read only to score:
 
 - ``idf1``, ``mota``, ``id_switches``: py-motmetrics over every robot-frame. Ground truth: the
   workers a robot detects in a frame; hypotheses: the fleet ids it gives those detections; a
@@ -48,6 +49,7 @@ from swarm.consensus import SimpleVote, consensus
 from swarm.runtime import RobotPerception
 from swarm.seeds import association_seeds
 from swarm.tracking import RobotIdentity
+from swarm.tracking.identify import NAMINGS
 
 log = logging.getLogger(__name__)
 
@@ -75,8 +77,13 @@ class AssociationEvalConfig:
     # loaded host, a slow link; docs/association.md, "Late reports"); 0: by the next frame.
     report_delay_ms: float = 0.0
     workers: int = 1
+    # How the robots name workers fleet-wide (swarm.tracking.identify.NAMINGS): the replica
+    # fleet tracker, or the naming rules (ablation).
+    naming: str = "replica"
 
     def __post_init__(self) -> None:
+        if self.naming not in NAMINGS:
+            raise ValueError(f"naming must be one of {NAMINGS}, got {self.naming!r}")
         if self.episodes < 1 or self.humans < 1 or self.robots < 1 or self.seconds <= 0:
             raise ValueError("episodes, humans, robots and seconds must be positive")
         if self.pose_noise_m < 0 or self.pose_noise_deg < 0 or self.workers < 1:
@@ -116,15 +123,15 @@ class EpisodeScore:
 
 
 def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool,
-                report_delay_frames: int = 0) -> EpisodeScore:
-    """One episode, every robot in process; ``identify``: tracker + fleet ids, else the
-    frames' own ids (oracle). Frame k's track reports reach the others before their frame
-    k + 1 + ``report_delay_frames``."""
+                report_delay_frames: int = 0, naming: str = "replica") -> EpisodeScore:
+    """One episode, every robot in process; ``identify``: tracker + fleet ids (by
+    ``naming``), else the frames' own ids (oracle). Frame k's track reports reach the others
+    before their frame k + 1 + ``report_delay_frames``."""
     world = spec.world()
     wf = world.reset(seed=seed)
     robots = list(world.robot_ids)
     R = len(robots)
-    ident = {r: RobotIdentity(r) for r in robots} if identify else {}
+    ident = {r: RobotIdentity(r, naming=naming) for r in robots} if identify else {}
     perc = {r: RobotPerception(bank, r) for r in robots}
     c = bank.config
     score = EpisodeScore()
@@ -144,8 +151,7 @@ def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool,
             det_truth = wf.det_truth[i]
             if identify:
                 idf = ident[r].process(obs)
-                for old, new in idf.renames.items():
-                    perc[r].rename(old, new)
+                perc[r].rename(idf.renames)
                 reports.extend(idf.reports)
                 obs_by[r] = idf.obs
                 truth_of[r] = {h: int(det_truth[row]) for h, row in idf.rows.items()}
@@ -201,9 +207,8 @@ def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool,
     return score
 
 
-def _job(args: tuple[ModelBank, EpisodeSpec, int, bool, int]) -> EpisodeScore:
-    bank, spec, seed, identify, delay = args
-    return run_episode(bank, spec, seed, identify, delay)
+def _job(args: tuple[ModelBank, EpisodeSpec, int, bool, int, str]) -> EpisodeScore:
+    return run_episode(*args)
 
 
 def evaluate_association(bank: ModelBank, cfg: AssociationEvalConfig) -> list[dict[str, Any]]:
@@ -212,8 +217,9 @@ def evaluate_association(bank: ModelBank, cfg: AssociationEvalConfig) -> list[di
     for sc in cfg.scenarios:
         seeds = association_seeds(cfg.seed, sc, cfg.episodes)
         delay = cfg.report_delay_frames
-        jobs = [(bank, cfg.spec(sc, oracle=False), s, True, delay) for s in seeds] + \
-               [(bank, cfg.spec(sc, oracle=True), s, False, 0) for s in seeds]
+        jobs = [(bank, cfg.spec(sc, oracle=False), s, True, delay, cfg.naming)
+                for s in seeds] + \
+               [(bank, cfg.spec(sc, oracle=True), s, False, 0, cfg.naming) for s in seeds]
         if cfg.workers > 1:
             with ProcessPoolExecutor(min(cfg.workers, os.cpu_count() or 1),
                                      mp_context=get_context("spawn")) as ex:
@@ -222,7 +228,8 @@ def evaluate_association(bank: ModelBank, cfg: AssociationEvalConfig) -> list[di
             results = [_job(j) for j in jobs]
         assoc, oracle = results[:len(seeds)], results[len(seeds):]
         row: dict[str, Any] = {"scenario": sc, "episodes": cfg.episodes, "humans": cfg.humans,
-                               "robots": cfg.robots, "same_clothes": cfg.same_clothes}
+                               "robots": cfg.robots, "same_clothes": cfg.same_clothes,
+                               "fleet_ids": cfg.naming}
         row.update(mot_metrics([s.mot for s in assoc]))
         row["agreement"] = _ratio(sum(s.agree for s in assoc), sum(s.agree_total for s in assoc))
         row["consensus"] = _ratio(sum(s.cons_hits for s in assoc),

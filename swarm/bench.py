@@ -133,9 +133,9 @@ def synthetic_observations(count: int = 32, objects: int = 9, seed: int = 0
     return out
 
 
-def tracking_compute(frames: list[list[FrameObservation]], repeats: int = 3
-                     ) -> dict[str, object]:
-    """Per-robot-frame cost of tracking and fleet ids, in microseconds.
+def tracking_compute(frames: list[list[FrameObservation]], repeats: int = 3,
+                     naming: str = "replica") -> dict[str, object]:
+    """Per-robot-frame cost of tracking and fleet ids (by ``naming``), in microseconds.
 
     ``frames[k]`` holds every robot's anonymous observation of frame k. The sequence is
     replayed ``repeats`` times, each from fresh state, as the peers would run it: every robot
@@ -152,7 +152,7 @@ def tracking_compute(frames: list[list[FrameObservation]], repeats: int = 3
     cpu = 0.0
     persons: list[int] = []
     for _ in range(repeats):
-        ident = {o.robot: RobotIdentity(o.robot) for o in frames[0]}
+        ident = {o.robot: RobotIdentity(o.robot, naming=naming) for o in frames[0]}
         for obs_k in frames:
             reports = []
             out = []
@@ -172,5 +172,6 @@ def tracking_compute(frames: list[list[FrameObservation]], repeats: int = 3
     res: dict[str, object] = percentiles_us(samples)
     res["cpu_us_mean"] = cpu * 1e6 / len(samples)
     res["robots"] = len(frames[0])
+    res["naming"] = naming
     res["persons_per_frame"] = float(np.mean(persons))
     return res

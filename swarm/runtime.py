@@ -224,22 +224,26 @@ class RobotPerception:
             if not slots:
                 del self._history[h]
 
-    def rename(self, old: int, new: int) -> None:
-        """The fleet merged human ``old`` into ``new``: its window history carries on as
-        ``new`` (own features from ``old`` where ``new`` has none, peers' means kept)."""
-        src = self._history.pop(old, None)
-        if not src:
-            return
-        dst = self._history.setdefault(new, {})
-        for f, s in src.items():
-            d = dst.get(f)
-            if d is None:
-                dst[f] = s
+    def rename(self, renames: Mapping[int, int]) -> None:
+        """The fleet renamed humans {old: new}, all at once (an exchange of two names moves
+        both windows): each old window history carries on as its new id's, merged into any
+        the new id has (own features from the old where the new has none, peers' means
+        kept)."""
+        moved = [(new, self._history.pop(old, None)) for old, new in renames.items()]
+        for new, src in moved:
+            if not src:
                 continue
-            if d.embedding is None and s.embedding is not None:
-                d.embedding, d.keypoints, d.visibility = s.embedding, s.keypoints, s.visibility
-            if d.peer_mean is None:
-                d.peer_mean = s.peer_mean
+            dst = self._history.setdefault(new, {})
+            for f, s in src.items():
+                d = dst.get(f)
+                if d is None:
+                    dst[f] = s
+                    continue
+                if d.embedding is None and s.embedding is not None:
+                    d.embedding, d.keypoints, d.visibility = s.embedding, s.keypoints, \
+                        s.visibility
+                if d.peer_mean is None:
+                    d.peer_mean = s.peer_mean
 
     def reset(self) -> None:
         self._history.clear()

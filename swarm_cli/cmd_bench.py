@@ -74,7 +74,7 @@ def _tracking(args: argparse.Namespace, robots: int) -> dict[str, Any]:
     frames = [wf.observations]
     for _ in range(args.tracking_frames - 1):
         frames.append(world.step().observations)
-    res = tracking_compute(frames)
+    res = tracking_compute(frames, naming=args.naming)
     res["source"] = "sim_bridge scenario 3, 3 workers, anonymous ids, pose noise 0.1 m / 2 deg"
     return res
 
@@ -156,6 +156,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--tracking-frames", type=int, default=300,
                    help="tracking_us, tracking16_us: world frames replayed (x --robots, x 16 "
                         "robot-frames)")
+    p.add_argument("--naming", choices=("replica", "rules"), default="replica",
+                   help="tracking_us, tracking16_us: how the robots name workers fleet-wide")
     p.add_argument("--onnx-model", default=None, metavar="MODEL.onnx",
                    help="onnx_detect_us: time this YOLO export (default: a generated one)")
     p.add_argument("--onnx-classes", default=None, metavar="CLASSES.json",

@@ -108,6 +108,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--report-delay-ms", type=float, default=0.0, metavar="MS",
                    help="the others' track reports reach each robot this late (whole frames "
                         "of 100 ms; default 0: by its next frame)")
+    q.add_argument("--naming", choices=("replica", "rules"), default="replica",
+                   help="how the robots name workers fleet-wide: replica, a fleet tracker "
+                        "every robot runs over all robots' reports (default); rules, the "
+                        "naming rules over each robot's own tracks (ablation)")
     q.add_argument("--weights", default=None, help="model bank (default: packaged)")
     q.add_argument("--workers", type=int, default=1, help="episode worker processes")
     q.add_argument("--json", type=Path, default=None, metavar="PATH")
@@ -300,7 +304,7 @@ def run_association(args: argparse.Namespace) -> int:
             robots=args.robots, seconds=args.seconds, seed=args.seed,
             same_clothes=args.same_clothes, pose_noise_m=args.pose_noise[0],
             pose_noise_deg=args.pose_noise[1], report_delay_ms=args.report_delay_ms,
-            workers=args.workers)
+            workers=args.workers, naming=args.naming)
     except ValueError as exc:
         print(f"swarm eval association: {exc}", file=sys.stderr)
         return 2
@@ -310,7 +314,8 @@ def run_association(args: argparse.Namespace) -> int:
         if cfg.report_delay_ms else ""
     print(f"Association, {cfg.humans} workers{' dressed alike' if cfg.same_clothes else ''}, "
           f"{cfg.robots} robots, pose noise {cfg.pose_noise_m:g} m / {cfg.pose_noise_deg:g} "
-          f"deg, {cfg.episodes} episodes per scenario, seed {cfg.seed}{late} "
+          f"deg, {cfg.episodes} episodes per scenario, seed {cfg.seed}{late}, fleet ids by "
+          f"{cfg.naming} "
           f"({time.perf_counter() - t0:.0f} s)")
     print("| Scenario | IDF1 | MOTA | id switches | agreement | consensus | consensus (oracle) |")
     print("|---|---|---|---|---|---|---|")

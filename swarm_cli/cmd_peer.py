@@ -58,6 +58,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "fleet ids the robots agree on (default); frame: trust the frame's "
                         "track ids (a sim run with --ids oracle, or a detector that "
                         "re-identifies)")
+    p.add_argument("--naming", choices=("replica", "rules"), default="replica",
+                   help="with --identity track, how the workers get fleet ids: replica, a "
+                        "fleet tracker every robot runs over all robots' reports (default); "
+                        "rules, the naming rules over this robot's own tracks (ablation). "
+                        "Every peer of a fleet must use the same")
     p.add_argument("--late-frames", type=int, default=2, metavar="N",
                    help="drop own frames (and rounds) more than N frames behind the newest "
                         "one received, undecided, counted late (default: %(default)s)")
@@ -124,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
                          deadline_ms=args.deadline_ms, vote_deadline_ms=args.vote_deadline_ms,
                          grace_ms=args.grace_ms, late_frames=args.late_frames,
                          summary_every_s=args.summary_every, detector=args.detector,
-                         identity=args.identity, ros2=_ros2_config(args, robot))
+                         identity=args.identity, naming=args.naming, ros2=_ros2_config(args, robot))
         if not 0.0 <= args.probe_ms <= 60_000.0:
             raise ValueError(f"--probe-ms must be within [0, 60000], got {args.probe_ms}")
         zconf = zenoh_config(args)

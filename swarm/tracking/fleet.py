@@ -281,6 +281,13 @@ class FleetIds:
         self._pending_heard.clear()
         self._merge_runs.clear()
 
+    def stats(self) -> dict[str, object]:
+        """For a peer's ``info``: what it holds and what the rules have done so far."""
+        return {"naming": "rules", "held": sorted(self.held.values()),
+                "known_ids": len(self.entries), "minted": self.minted,
+                "adopted": self.adopted, "merged": self.merged, "released": self.released,
+                "ambiguous": self.ambiguous, "revived": self.revived}
+
     # -- reports in --------------------------------------------------------------------------
 
     def receive(self, reports: Iterable[TrackReport],

@@ -19,13 +19,15 @@ import numpy as np
 from swarm.observation import FrameObservation
 from swarm.tracking.fleet import FleetConfig, FleetIds, TrackReport
 from swarm.tracking.measure import measure_persons
+from swarm.tracking.replica import FleetReplica, ReplicaConfig
 from swarm.tracking.tracker import PersonTracker, TrackerConfig
 
 
 @dataclass
 class IdentifiedFrame:
     """obs: the frame keyed by fleet ids; reports: this robot's track reports of the frame,
-    sorted by fleet id; renames: {old fleet id: new} merged this frame; rows: fleet id ->
+    sorted by fleet id; renames: {old fleet id: new} this frame (merges and exchanges:
+    apply them at once); rows: fleet id ->
     detection row."""
 
     obs: FrameObservation
@@ -34,14 +36,29 @@ class IdentifiedFrame:
     rows: dict[int, int]
 
 
+# How a robot names its tracks fleet-wide: "replica", a fleet tracker every robot replicates
+# (swarm.tracking.replica), or "rules", the naming rules over each robot's own tracks
+# (swarm.tracking.fleet), kept for ablation. Every robot of a fleet must use the same.
+NAMINGS = ("replica", "rules")
+
+
 class RobotIdentity:
     """Tracker and fleet ids of one robot (see the module docstring)."""
 
     def __init__(self, robot: str, tracker: TrackerConfig | None = None,
-                 fleet: FleetConfig | None = None) -> None:
+                 fleet: FleetConfig | ReplicaConfig | None = None,
+                 naming: str = "replica") -> None:
+        if naming not in NAMINGS:
+            raise ValueError(f"naming must be one of {NAMINGS}, got {naming!r}")
         self.robot = robot
+        self.naming = naming
         self.tracker = PersonTracker(tracker)
-        self.fleet = FleetIds(robot, fleet)
+        want = ReplicaConfig if naming == "replica" else FleetConfig
+        if fleet is not None and not isinstance(fleet, want):
+            raise TypeError(f"naming {naming!r} takes a {want.__name__}, got "
+                            f"{type(fleet).__name__}")
+        self.fleet: FleetIds | FleetReplica = (
+            FleetReplica(robot, fleet) if naming == "replica" else FleetIds(robot, fleet))
 
     def reset(self) -> None:
         self.tracker.reset()

@@ -38,7 +38,7 @@ from swarm.tracking.measure import PersonMeasurement
 # development recordings of docs/association.md.
 GATE_CHI2 = 30.0
 # Cost of a forbidden pair in the assignment matrix (never chosen while any finite one fits).
-_FORBIDDEN = 1e6
+FORBIDDEN = 1e6
 
 
 @dataclass
@@ -105,6 +105,18 @@ def mahalanobis2(dx: float, dy: float, sxx: float, sxy: float, syy: float
     return (dx * dx * syy - 2.0 * dx * dy * sxy + dy * dy * sxx) / det, math.log(det)
 
 
+def assign(c: np.ndarray) -> list[tuple[int, int]]:
+    """The (row, column) pairs of the cheapest assignment of cost matrix ``c``, pairs at
+    FORBIDDEN or above left out."""
+    if c.size == 0:
+        return []
+    if 1 in c.shape:  # one track or one detection: the assignment is the cheapest pair
+        i, k = np.unravel_index(int(np.argmin(c)), c.shape)
+        return [(int(i), int(k))] if c[i, k] < FORBIDDEN else []
+    rows, cols = linear_sum_assignment(c)
+    return [(int(r), int(k)) for r, k in zip(rows, cols, strict=True) if c[r, k] < FORBIDDEN]
+
+
 class PersonTracker:
     """Tracks the persons of one robot's frames (see the module docstring)."""
 
@@ -127,44 +139,73 @@ class PersonTracker:
     def update(self, frame: int, meas: list[PersonMeasurement]) -> list[Track]:
         """Advance to ``frame`` and take its detections; returns the tracks matched this frame
         (one per detection, in detection order)."""
+        self.predict(frame)
+        for t in self.tracks:
+            t.row, t.local, t.meas = -1, -1, None
+        matched = self.take(frame, meas)
+        for m, t in zip(meas, matched, strict=True):
+            t.row, t.local, t.meas = m.row, m.local, m
+        self.prune(frame)
+        return matched
+
+    def predict(self, frame: int) -> None:
+        """Every track's state predicted on to ``frame`` (one step at least)."""
         steps = 1 if self._frame is None else max(1, frame - self._frame)
         self._frame = frame
         for t in self.tracks:
             for _ in range(steps):
                 t.s = self._F @ t.s
                 t.P = self._F @ t.P @ self._F.T + self._Q
-            t.row, t.local, t.meas = -1, -1, None
-        pairs = self._assign(meas)
+
+    def take(self, frame: int, meas: list[PersonMeasurement]) -> list[Track]:
+        """One scan of detections at the (predicted) ``frame``: assigned ones correct their
+        track, the others start one. Several scans may share a frame (the fleet replica of
+        :mod:`swarm.tracking.replica` takes one robot's reports after another's). Returns
+        the track of each detection, in detection order."""
         matched: dict[int, Track] = {}
-        for ti, mi in pairs:
+        for ti, mi in self.match(meas):
             t = self.tracks[ti]
-            self._correct(t, meas[mi])
-            t.gap_frames = frame - t.last
-            t.last, t.hits = frame, t.hits + 1
+            self.correct(frame, t, meas[mi])
             matched[mi] = t
         for mi, m in enumerate(meas):
             if mi not in matched:
-                matched[mi] = self._birth(frame, m)
-        for mi, t in matched.items():
-            t.row, t.local, t.meas = meas[mi].row, meas[mi].local, meas[mi]
-        gap = round(self.cfg.max_gap_s / self.cfg.dt_s)
-        self.tracks = [t for t in self.tracks if frame - t.last <= gap]
+                matched[mi] = self.birth(frame, m)
         return [matched[i] for i in range(len(meas))]
 
-    # -- internals ---------------------------------------------------------------------------
+    def correct(self, frame: int, t: Track, m: PersonMeasurement) -> None:
+        """Track ``t`` takes detection ``m`` at ``frame``."""
+        self._correct(t, m)
+        t.gap_frames = frame - t.last
+        t.last, t.hits = frame, t.hits + 1
+
+    def birth(self, frame: int, m: PersonMeasurement) -> Track:
+        """A new track from detection ``m``."""
+        return self._birth(frame, m)
+
+    def prune(self, frame: int) -> None:
+        """End the tracks unseen for longer than ``max_gap_s``."""
+        gap = round(self.cfg.max_gap_s / self.cfg.dt_s)
+        self.tracks = [t for t in self.tracks if frame - t.last <= gap]
+
+    def match(self, meas: list[PersonMeasurement]) -> list[tuple[int, int]]:
+        """The (track index, detection index) pairs of the gated Hungarian assignment."""
+        if not self.tracks or not meas:
+            return []
+        return assign(self.cost_matrix(meas))
 
     def cost_matrix(self, meas: list[PersonMeasurement]) -> np.ndarray:
-        """(tracks, detections) assignment cost, _FORBIDDEN outside the gates."""
+        """(tracks, detections) assignment cost, FORBIDDEN outside the gates."""
         cfg = self.cfg
         # A handful of tracks and detections: plain floats beat NumPy's per-call overhead.
-        c = np.full((len(self.tracks), len(meas)), _FORBIDDEN)
+        c = np.full((len(self.tracks), len(meas)), FORBIDDEN)
         ms = [(float(m.xy[0]), float(m.xy[1]), float(m.cov[0, 0]), float(m.cov[0, 1]),
-               float(m.cov[1, 1]), m.app) for m in meas]
+               float(m.cov[1, 1]), m.app.tolist()) for m in meas]
         for i, t in enumerate(self.tracks):
             tx, ty = float(t.s[0]), float(t.s[1])
             pxx, pxy, pyy = float(t.P[0, 0]), float(t.P[0, 1]), float(t.P[1, 1])
+            tapp = t.app.tolist()
             for j, (mx, my, rxx, rxy, ryy, app) in enumerate(ms):
-                da = math.dist(app, t.app)
+                da = math.dist(app, tapp)
                 if da > cfg.app_gate:
                     continue
                 d2, logdet = mahalanobis2(mx - tx, my - ty, pxx + rxx, pxy + rxy, pyy + ryy)
@@ -174,14 +215,6 @@ class PersonTracker:
                 # (long-coasting) track from winning a detection that a fresh one explains.
                 c[i, j] = 0.5 * d2 + 0.5 * logdet + 0.5 * (da / cfg.app_sigma) ** 2
         return c
-
-    def _assign(self, meas: list[PersonMeasurement]) -> list[tuple[int, int]]:
-        if not self.tracks or not meas:
-            return []
-        c = self.cost_matrix(meas)
-        rows, cols = linear_sum_assignment(c)
-        return [(int(r), int(k)) for r, k in zip(rows, cols, strict=True)
-                if c[r, k] < _FORBIDDEN]
 
     def _correct(self, t: Track, m: PersonMeasurement) -> None:
         # Position-only measurement (H = [I 0]): the gain needs the 2x2 innovation inverse

@@ -82,8 +82,8 @@ class FakePerception:
     def record(self, frame, human, others):
         self.recorded.append((frame, human, tuple(sorted(others))))
 
-    def rename(self, old: int, new: int) -> None:
-        self.renamed.append((old, new))
+    def rename(self, renames) -> None:
+        self.renamed.extend(renames.items())
 
     def reset(self):
         self.resets += 1

@@ -66,8 +66,7 @@ def _reference(bank: str, frames: list[dict]) -> dict:
         obs, seen = {}, []
         for r in ROBOTS:
             own = ids[r].own_frame(observation_from_msg(decode_frame(encode(fr[r]))), 0.0)
-            for old, new in own.renames.items():
-                rps[r].rename(old, new)
+            rps[r].rename(own.renames)
             obs[r] = own.obs
             seen.append(own.seen)
         for r in ROBOTS:

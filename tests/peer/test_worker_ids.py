@@ -61,9 +61,16 @@ def test_seen_round_trips_to_track_reports():
         assert r.xy.shape == (2,) and r.app.shape == (3,)
 
 
-def test_unknown_identity_mode_is_refused():
+def test_unknown_identity_mode_or_naming_is_refused():
+    from peer.config import PeerConfig
+
     with pytest.raises(ValueError, match="identity"):
         WorkerIds("r1", "oracle")
+    with pytest.raises(ValueError, match="naming"):
+        WorkerIds("r1", "track", "oracle")
+    with pytest.raises(ValueError, match="--naming"):
+        PeerConfig(robot="r1", naming="oracle")
+    assert WorkerIds("r1", "track", "rules").stats()["naming"] == "rules"
 
 
 def test_stats_count_what_the_rules_did():
@@ -75,8 +82,9 @@ def test_stats_count_what_the_rules_did():
         _deliver(ids, seen)
         wf = w.step()
     st = ids["r1"].stats()
-    assert st["identity"] == "track" and st["minted"] + st["adopted"] >= 1
-    assert len(st["held"]) <= st["tracks"] and st["known_ids"] >= len(st["held"])
+    assert st["identity"] == "track" and st["naming"] == "replica"
+    assert st["minted"] + st["adopted"] >= 1
+    assert len(st["held"]) <= st["tracks"] and st["replica_tracks"] >= len(st["held"])
     assert WorkerIds("r1", "frame").stats() == {"identity": "frame"}
 
 

@@ -59,6 +59,7 @@ def test_the_command_writes_a_row_per_scenario(tmp_path, bank_path):
     assert set(bound) == {"0.2", "0.3", "0.5"} and all(0.0 < v <= 1.0 for v in bound.values())
     assert bound["0.2"] >= bound["0.3"] >= bound["0.5"]
     assert "position alone, an ideal tracker gets IDF1" in r.stdout
+    assert row["fleet_ids"] == "replica" and "fleet ids by replica" in r.stdout
 
 
 def test_the_report_delay_is_whole_frames_and_refused_out_of_range(capsys):
@@ -71,3 +72,5 @@ def test_the_report_delay_is_whole_frames_and_refused_out_of_range(capsys):
         AssociationEvalConfig(report_delay_ms=-100)
     assert main(["eval", "association", "--report-delay-ms", "-100"]) == 2
     assert "report delay must be within" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="naming"):
+        AssociationEvalConfig(naming="oracle")

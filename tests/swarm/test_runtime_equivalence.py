@@ -74,3 +74,27 @@ def test_best_rule_keeps_the_n_max_minus_1_best_peers(tiny_bank, episodes):
     assert checked >= 3
     with pytest.raises(ValueError, match="peer_rule"):
         RobotPerception(tiny_bank, "r1", "median")
+
+
+def test_renames_apply_at_once_so_an_exchange_moves_each_window(tiny_bank, episodes):
+    """{A: B, B: A} from the fleet (two names exchanged): A's window carries on as B, and
+    B's (here none) as A; one rename after the other would have put A's back on A."""
+    ep = episodes["test"][0]
+    r, h = ep.robots[0], ep.humans[0]
+    other = h + 1000
+    perc, ref = RobotPerception(tiny_bank, r), RobotPerception(tiny_bank, r)
+    last = None
+    for f, frame_obs in enumerate(ep.observations()):
+        obs = next(o for o in frame_obs if o.robot == r)
+        if h in perc.embed(obs) and h in ref.embed(obs):
+            last = f
+        if f >= 25 and last is not None:
+            break
+    assert last is not None
+    before = ref.decide(h, last, {})
+    assert before is not None
+    perc.rename({h: other, other: h})
+    moved = perc.decide(other, last, {})
+    assert moved is not None and moved.pred == before.pred
+    assert moved.conf == pytest.approx(before.conf)
+    assert perc.decide(h, last, {}) is None

@@ -103,6 +103,14 @@ class SceneRun:
             return 0.0
         return max(used.count(h) for h in set(used)) / len(used)
 
+    def main_id(self, worker: int, robot: str, settle: int = 5) -> int | None:
+        """The id ``robot`` used most for ``worker`` (after settling)."""
+        first = min((k for fs in self.names.values() for k, f in enumerate(fs) if worker in f),
+                    default=0)
+        used = [f[worker] for k, f in enumerate(self.names[robot])
+                if worker in f and k >= first + settle]
+        return max(set(used), key=used.count) if used else None
+
     def agreement(self, settle: int = 5) -> float:
         """Share of (frame, worker) seen by 2+ robots on which they all use one id, from
         ``settle`` frames after the worker was first seen."""
@@ -124,12 +132,13 @@ class SceneRun:
 
 def run_scene(robots: list[Robot], workers: list[Worker], frames: int, seed: int = 0,
               alive: Callable[[str, int], bool] = lambda r, k: True,
-              drop: float = 0.0) -> SceneRun:
-    """Every robot identifies its frames; reports reach the others for their next frame, each
-    robot's reports of a frame lost for each receiver with probability ``drop``."""
+              drop: float = 0.0, naming: str = "replica") -> SceneRun:
+    """Every robot identifies its frames (fleet ids by ``naming``); reports reach the others
+    for their next frame, each robot's reports of a frame lost for each receiver with
+    probability ``drop``."""
     rng = np.random.default_rng(seed)
     loss = np.random.default_rng(seed + 1)
-    ident = {r.id: RobotIdentity(r.id) for r in robots}
+    ident = {r.id: RobotIdentity(r.id, naming=naming) for r in robots}
     names: dict[str, list[dict[int, int]]] = {r.id: [] for r in robots}
     for k in range(frames):
         reports = []
