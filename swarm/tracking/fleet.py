@@ -240,6 +240,21 @@ def mint_id(robot: str, frame: int, track: int, salt: int = 0) -> int:
     return zlib.crc32(f"{robot}/{frame}/{track}/{salt}".encode()) & MAX_FLEET_ID
 
 
+def pose_variance(t: Track, pose_std_m: float, pose_std_deg: float) -> float:
+    """Variance (m^2, per axis) that a robot's pose error adds to its track ``t``: the
+    position error, and the heading error over the range it saw ``t`` at."""
+    rng = t.meas.range_m if t.meas is not None else 0.0
+    return pose_std_m ** 2 + (rng * math.radians(pose_std_deg)) ** 2
+
+
+def shared_std(t: Track, pose_std_m: float, pose_std_deg: float) -> float:
+    """The position std a report of own track ``t`` carries: the track's own (its larger
+    axis) and the robot's localisation error."""
+    a, b, d = float(t.P[0, 0]), float(t.P[0, 1]), float(t.P[1, 1])
+    largest = 0.5 * (a + d) + math.sqrt(0.25 * (a - d) ** 2 + b * b)  # 2x2 eigenvalue
+    return math.sqrt(largest + pose_variance(t, pose_std_m, pose_std_deg))
+
+
 class FleetIds:
     """One robot's view of the fleet-wide ids (see the module docstring)."""
 
@@ -677,16 +692,10 @@ class FleetIds:
         return frame - self.cfg.merge_age_frames - lag
 
     def _pose_var(self, t: Track) -> float:
-        """Variance (m^2, per axis) that this robot's pose error adds to track ``t``."""
-        rng = t.meas.range_m if t.meas is not None else 0.0
-        return self.cfg.pose_std_m ** 2 + (rng * math.radians(self.cfg.pose_std_deg)) ** 2
+        return pose_variance(t, self.cfg.pose_std_m, self.cfg.pose_std_deg)
 
     def _shared_std(self, t: Track) -> float:
-        """The position std a report of ``t`` carries: the track's own (its larger axis) and
-        this robot's localisation error."""
-        a, b, d = float(t.P[0, 0]), float(t.P[0, 1]), float(t.P[1, 1])
-        largest = 0.5 * (a + d) + math.sqrt(0.25 * (a - d) ** 2 + b * b)  # 2x2 eigenvalue
-        return math.sqrt(largest + self._pose_var(t))
+        return shared_std(t, self.cfg.pose_std_m, self.cfg.pose_std_deg)
 
     def _predict(self, rep: TrackReport, frame: int) -> tuple[tuple[float, float], float]:
         """Where ``rep``'s worker is expected at ``frame``, and the variance (m^2, per axis)."""

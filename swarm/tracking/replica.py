@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swarm.tracking.fleet import MAX_PENDING, TrackReport, mint_id
+from swarm.tracking.fleet import MAX_PENDING, TrackReport, mint_id, shared_std
 from swarm.tracking.measure import PersonMeasurement
 from swarm.tracking.tracker import (
     FORBIDDEN,
@@ -426,18 +426,6 @@ class FleetReplica:
             out.append((Track(t.id, s, P, t.app, t.born, t.last), n))
         return out
 
-    def _shared_std(self, t: Track) -> float:
-        """The position std a report of own track ``t`` carries: the track's own (its larger
-        axis) and this robot's localisation error."""
-        a, b, d = float(t.P[0, 0]), float(t.P[0, 1]), float(t.P[1, 1])
-        largest = 0.5 * (a + d) + math.sqrt(0.25 * (a - d) ** 2 + b * b)  # 2x2 eigenvalue
-        return math.sqrt(largest + self._pose_var(t))
-
-    def _pose_var(self, t: Track) -> float:
-        """Variance (m^2, per axis) that this robot's pose error adds to own track ``t``."""
-        rng = t.meas.range_m if t.meas is not None else 0.0
-        return self.cfg.pose_std_m ** 2 + (rng * math.radians(self.cfg.pose_std_deg)) ** 2
-
     def assign(self, frame: int, matched: Sequence[Track], alive: Iterable[Track]
                ) -> tuple[list[int], dict[int, int], list[TrackReport]]:
         """Fleet ids of this frame's ``matched`` own tracks (same order), the renames
@@ -446,7 +434,7 @@ class FleetReplica:
         self._step(frame)
         alive_ids = {t.id for t in alive}
         self._own_replica = {k: v for k, v in self._own_replica.items() if k in alive_ids}
-        stds = [self._shared_std(t) for t in matched]
+        stds = [shared_std(t, self.cfg.pose_std_m, self.cfg.pose_std_deg) for t in matched]
         meas = [PersonMeasurement(row=-1, local=t.id, xy=t.xy,
                                   cov=np.array([[s * s, 0.0], [0.0, s * s]]), app=t.app,
                                   range_m=0.0, conf=1.0)
