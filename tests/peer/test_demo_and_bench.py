@@ -68,12 +68,14 @@ def test_tracking16_bench_runs_sixteen_robots_whatever_robots_says():
 
     from swarm_cli.cmd_bench import MEASUREMENTS
 
-    args = argparse.Namespace(robots=4, seed=0, tracking_frames=3)
+    args = argparse.Namespace(robots=4, seed=0, tracking_frames=3, naming="replica")
     res = MEASUREMENTS["tracking16_us"](args)
     # every robot's frame is one sample: 16 robots x 3 frames x 3 replays from fresh state
-    assert res["robots"] == 16 and res["n"] == 16 * 3 * 3
+    assert res["robots"] == 16 and res["n"] == 16 * 3 * 3 and res["naming"] == "replica"
     assert 0 < res["p50"] <= res["p99"] and res["cpu_us_mean"] > 0
+    args.naming = "rules"
     assert MEASUREMENTS["tracking_us"](args)["robots"] == 4
+    assert MEASUREMENTS["tracking_us"](args)["naming"] == "rules"
 
 
 @pytest.mark.parametrize("rate", ["0", "12"])
