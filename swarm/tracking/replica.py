@@ -259,9 +259,10 @@ class FleetReplica:
                 self.dropped += 1
         self._pending = keep
         self._frame = upto
-        if not batch:
-            return
-        self.replica.predict(upto)
+        if batch:
+            self.replica.predict(upto)
+        # (With nobody reporting, tracks still end: a worker gone from every view for longer
+        # than max_gap_s is remembered, not kept as a track that any new one could match.)
         fed: list[_Fed] = []
         fuse: dict[int, tuple[Track, list[PersonMeasurement]]] = {}
         for robot in sorted(batch):

@@ -140,3 +140,28 @@ def test_config_is_validated_and_identity_refuses_the_other_namings_config():
         RobotIdentity("r1", naming="oracle")
     assert isinstance(RobotIdentity("r1", fleet=FleetConfig(), naming="rules").fleet, FleetIds)
     assert isinstance(RobotIdentity("r1").fleet, FleetReplica)
+
+
+def test_a_worker_back_after_every_replica_lost_it_takes_its_remembered_name():
+    cfg = ReplicaConfig(max_gap_s=1.0, memory_s=60.0)
+    f = FleetReplica("r1", cfg)
+    first = run(f, range(10, 20), [(2.0, 2.0)], {})
+    name = first[-1][0][0]
+    for k in range(20, 60):  # out of every view 4 s: the replica track ends
+        f.assign(k, [], [])
+    assert not f.replica.tracks and name in f.dormant
+    t = own_track(7, (3.0, 2.5), 60)  # a new own track, a metre from where it went
+    ids, _, reps = f.assign(60, [t], [t])
+    assert ids == [name] and reps[0].human == name and f.revived == 1
+    assert name not in f.dormant or f.names == {}
+
+
+def test_two_remembered_names_that_both_fit_give_a_new_one():
+    f = FleetReplica("r1", ReplicaConfig(max_gap_s=1.0))
+    got = run(f, range(10, 20), [(2.0, 2.0), (2.6, 2.0)], {})
+    for k in range(20, 60):
+        f.assign(k, [], [])
+    assert set(f.dormant) == set(got[-1][0])
+    t = own_track(7, (2.3, 2.0), 60)
+    ids, _, _ = f.assign(60, [t], [t])
+    assert ids[0] not in f.dormant and f.revived == 0 and f.minted == 3
