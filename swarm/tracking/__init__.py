@@ -4,8 +4,10 @@
   an uncertainty and an appearance descriptor, through the robot's own (noisy) pose.
 - :mod:`swarm.tracking.tracker`: a constant-velocity multi-person tracker over one robot's
   detections (Kalman filter per track, Hungarian assignment, births, deaths, 2 s gaps).
-- :mod:`swarm.tracking.fleet`: leaderless agreement on fleet-wide worker ids from the track
-  reports every robot shares (docs/association.md).
+- :mod:`swarm.tracking.replica`: fleet-wide worker ids from a fleet tracker that every robot
+  runs over the track reports all robots share (the default naming, docs/association.md).
+- :mod:`swarm.tracking.fleet`: the naming rules over each robot's own tracks and the others'
+  reports (``--naming rules``, for ablation), and the report itself.
 - :mod:`swarm.tracking.identify`: the two together for one robot: an anonymous frame in, the
   same frame keyed by fleet ids out, plus the report to share.
 

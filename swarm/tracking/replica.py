@@ -18,10 +18,12 @@ same reports hold identical replicas, so they name alike; under loss the replica
 little, and these rules pull the names back together:
 
 1. **Own detections.** A detection takes the name of the replica track it is assigned to,
-   the replica predicted on to the current frame (the same gated Hungarian assignment as the
-   trackers', on the own track's position). Unassigned: the name its own track got in the
-   replica last frame; a new own track takes the name of the nearest free replica track
-   within ``adopt_chi2``, else a new one is minted. A name is never on two detections.
+   the replica predicted on to the current frame (the same gated assignment, on the own
+   track's position, appearance and velocity). Unassigned: the name its own track got in the
+   replica last frame; a new own track takes the name of the nearest free replica track of
+   its appearance within ``adopt_chi2``, else the one remembered name (an ended replica
+   track's, kept ``memory_s``) its worker could have walked from since, else a new one is
+   minted. A name is never on two detections.
 2. **Birth.** A replica track born from a report takes the report's name, unless another
    replica track holds it (two workers would share it); then it gets a fresh name that every
    replica given the same report derives alike.
@@ -165,7 +167,6 @@ def _fused(ms: Sequence[PersonMeasurement]) -> PersonMeasurement:
     return PersonMeasurement(row=-1, local=ms[0].local, xy=xy,
                              cov=np.array([[v, 0.0], [0.0, v]]), app=ms[0].app, range_m=0.0,
                              conf=1.0)
-
 
 
 class FleetReplica:
