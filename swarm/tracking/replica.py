@@ -260,10 +260,11 @@ class FleetReplica:
                 self.dropped += 1
         self._pending = keep
         self._frame = upto
-        if batch:
-            self.replica.predict(upto)
+        # Predicted every frame, reports or not: the naming predicts one frame on from here.
         # (With nobody reporting, tracks still end: a worker gone from every view for longer
         # than max_gap_s is remembered, not kept as a track that any new one could match.)
+        if batch or self.replica.tracks:
+            self.replica.predict(upto)
         fed: list[_Fed] = []
         fuse: dict[int, tuple[Track, list[PersonMeasurement]]] = {}
         for robot in sorted(batch):

@@ -165,3 +165,19 @@ def test_two_remembered_names_that_both_fit_give_a_new_one():
     t = own_track(7, (2.3, 2.0), 60)
     ids, _, _ = f.assign(60, [t], [t])
     assert ids[0] not in f.dormant and f.revived == 0 and f.minted == 3
+
+
+def test_the_replica_is_predicted_on_through_frames_nobody_reports():
+    f = FleetReplica("r1")
+    for k in (10, 11):  # r2 sees a worker walking at 1 m/s in frames 10 and 11
+        f.assign(k, [], [])
+        f.receive([report("r2", k, 5, 1, (2.0 + 0.1 * (k - 10), 2.0), vel=(1.0, 0.0))])
+    f.assign(12, [], [])  # frame 11 taken
+    (t,) = f.replica.tracks
+    x, vx, var = float(t.s[0]), float(t.s[2]), float(t.P[0, 0])
+    assert vx > 0.1
+    for k in (13, 14, 15):  # nobody reports frames 12-14
+        f.assign(k, [], [])
+    # Predicted on to frame 14, three steps: moved at its velocity, less certain.
+    assert float(t.s[0]) == pytest.approx(x + 3 * 0.1 * vx)
+    assert float(t.P[0, 0]) > var
