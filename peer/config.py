@@ -13,8 +13,6 @@ from swarm.detector_spec import parse_detector
 # Robot and fleet ids become single key-expression chunks (the codec's ID_PATTERN).
 _ID = re.compile(ID_PATTERN)
 IDENTITY_MODES = ("track", "frame")
-# How "track" names the workers fleet-wide (swarm/tracking/identify.py NAMINGS).
-NAMINGS = ("replica", "rules")
 
 
 def valid_id(text: str) -> bool:
@@ -105,6 +103,8 @@ class PeerConfig:
             raise ValueError("torch_threads must be >= 1")
         if self.identity not in IDENTITY_MODES:
             raise ValueError(f"identity must be one of {IDENTITY_MODES}, got {self.identity!r}")
+        from swarm.tracking.identify import NAMINGS  # here: the tracking loads scipy
+
         if self.naming not in NAMINGS:
             raise ValueError(f"--naming must be one of {NAMINGS}, got {self.naming!r}")
         parse_detector(self.detector)  # InputError naming the flag

@@ -27,8 +27,7 @@ from swarm.tracking.tracker import PersonTracker, TrackerConfig
 class IdentifiedFrame:
     """obs: the frame keyed by fleet ids; reports: this robot's track reports of the frame,
     sorted by fleet id; renames: {old fleet id: new} this frame (merges and exchanges:
-    apply them at once); rows: fleet id ->
-    detection row."""
+    apply them at once); rows: fleet id -> detection row."""
 
     obs: FrameObservation
     reports: list[TrackReport]

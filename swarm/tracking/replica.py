@@ -156,6 +156,12 @@ class _Fed:
     track: Track
 
 
+def _point(local: int, xy: np.ndarray, var: float, app: np.ndarray) -> PersonMeasurement:
+    """A position measurement isotropic at variance ``var`` (m^2), not tied to a frame row."""
+    return PersonMeasurement(row=-1, local=local, xy=xy, cov=np.array([[var, 0.0], [0.0, var]]),
+                             app=app, range_m=0.0, conf=1.0)
+
+
 def _fused(ms: Sequence[PersonMeasurement]) -> PersonMeasurement:
     """Isotropic measurements of one worker in one frame as one (information form)."""
     if len(ms) == 1:
@@ -163,10 +169,7 @@ def _fused(ms: Sequence[PersonMeasurement]) -> PersonMeasurement:
     w = [1.0 / float(m.cov[0, 0]) for m in ms]
     total = sum(w)
     xy = sum(wi * m.xy for wi, m in zip(w, ms, strict=True)) / total
-    v = 1.0 / total
-    return PersonMeasurement(row=-1, local=ms[0].local, xy=xy,
-                             cov=np.array([[v, 0.0], [0.0, v]]), app=ms[0].app, range_m=0.0,
-                             conf=1.0)
+    return _point(ms[0].local, xy, 1.0 / total, ms[0].app)
 
 
 class FleetReplica:
@@ -235,9 +238,7 @@ class FleetReplica:
         # and fusing the thin shape as if independent made the replica overconfident (IDF1
         # 0.816 -> 0.772 on 48 same-clothes development episodes; docs/association.md).
         v = rep.std_m ** 2 + (self.cfg.wander_mps * dt) ** 2
-        cov = np.array([[v, 0.0], [0.0, v]])
-        return PersonMeasurement(row=-1, local=rep.human, xy=rep.xy + rep.vel * short,
-                                 cov=cov, app=rep.app, range_m=0.0, conf=1.0)
+        return _point(rep.human, rep.xy + rep.vel * short, v, rep.app)
 
     def _step(self, frame: int) -> None:
         """The replica takes every robot's newest reports of frames before ``frame``."""
@@ -287,16 +288,12 @@ class FleetReplica:
                 self._name_fed(rep, t, upto)
         for t, ms in fuse.values():
             self.replica.correct(upto, t, _fused(ms))
-        before = {t.id: t for t in self.replica.tracks}
-        self.replica.prune(upto)
-        alive = {t.id for t in self.replica.tracks}
-        for tid, t in before.items():
-            n = self.names.get(tid)
-            if tid not in alive and n is not None:
+        for t in self.replica.prune(upto):
+            n = self.names.pop(t.id, None)
+            if n is not None:
                 self.dormant[n.human] = _Dormant(n.born, (float(t.s[0]), float(t.s[1])),
                                                  t.pos_std_m ** 2, tuple(t.app.tolist()),
                                                  t.last)
-        self.names = {k: v for k, v in self.names.items() if k in alive}
         live = {n.human for n in self.names.values()}
         memory = round(self.cfg.memory_s / self.cfg.dt_s)
         self.dormant = {h: d for h, d in self.dormant.items()
@@ -353,13 +350,11 @@ class FleetReplica:
     def _majority(self, frame: int, fed: Sequence[_Fed]) -> None:
         """Rule 3 over the tracks the other robots' reports went to this frame."""
         votes: dict[int, dict[tuple[int, int], int]] = {}
-        tracks: dict[int, Track] = {}
         for f in fed:
             if f.rep.robot == self.robot or f.track.id not in self.names:
                 continue
             v = votes.setdefault(f.track.id, {})
             v[(f.rep.human, f.rep.born)] = v.get((f.rep.human, f.rep.born), 0) + 1
-            tracks[f.track.id] = f.track
         for tid, count in votes.items():
             n = self.names.get(tid)
             if n is None:
@@ -423,9 +418,7 @@ class FleetReplica:
             n = self.names.get(t.id)
             if n is None:
                 continue
-            s, P = t.s, t.P
-            for _ in range(steps):
-                s, P = tr._F @ s, tr._F @ P @ tr._F.T + tr._Q
+            s, P = tr.ahead(t.s, t.P, steps)
             out.append((Track(t.id, s, P, t.app, t.born, t.last), n))
         return out
 
@@ -438,10 +431,7 @@ class FleetReplica:
         alive_ids = {t.id for t in alive}
         self._own_replica = {k: v for k, v in self._own_replica.items() if k in alive_ids}
         stds = [shared_std(t, self.cfg.pose_std_m, self.cfg.pose_std_deg) for t in matched]
-        meas = [PersonMeasurement(row=-1, local=t.id, xy=t.xy,
-                                  cov=np.array([[s * s, 0.0], [0.0, s * s]]), app=t.app,
-                                  range_m=0.0, conf=1.0)
-                for t, s in zip(matched, stds, strict=True)]
+        meas = [_point(t.id, t.xy, s * s, t.app) for t, s in zip(matched, stds, strict=True)]
         predicted = self._predicted(frame)
         peek: dict[int, tuple[int, int]] = {}
         if predicted and meas:

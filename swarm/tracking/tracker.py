@@ -153,9 +153,14 @@ class PersonTracker:
         steps = 1 if self._frame is None else max(1, frame - self._frame)
         self._frame = frame
         for t in self.tracks:
-            for _ in range(steps):
-                t.s = self._F @ t.s
-                t.P = self._F @ t.P @ self._F.T + self._Q
+            t.s, t.P = self.ahead(t.s, t.P, steps)
+
+    def ahead(self, s: np.ndarray, P: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """State (4,) and covariance (4, 4) predicted ``steps`` frames on."""
+        for _ in range(steps):
+            s = self._F @ s
+            P = self._F @ P @ self._F.T + self._Q
+        return s, P
 
     def take(self, frame: int, meas: list[PersonMeasurement]) -> list[Track]:
         """One scan of detections at the (predicted) ``frame``: assigned ones correct their
@@ -178,14 +183,13 @@ class PersonTracker:
         t.gap_frames = frame - t.last
         t.last, t.hits = frame, t.hits + 1
 
-    def birth(self, frame: int, m: PersonMeasurement) -> Track:
-        """A new track from detection ``m``."""
-        return self._birth(frame, m)
-
-    def prune(self, frame: int) -> None:
-        """End the tracks unseen for longer than ``max_gap_s``."""
+    def prune(self, frame: int) -> list[Track]:
+        """End the tracks unseen for longer than ``max_gap_s``; returns those ended."""
         gap = round(self.cfg.max_gap_s / self.cfg.dt_s)
-        self.tracks = [t for t in self.tracks if frame - t.last <= gap]
+        ended = [t for t in self.tracks if frame - t.last > gap]
+        if ended:
+            self.tracks = [t for t in self.tracks if frame - t.last <= gap]
+        return ended
 
     def match(self, meas: list[PersonMeasurement]) -> list[tuple[int, int]]:
         """The (track index, detection index) pairs of the gated Hungarian assignment."""
@@ -237,7 +241,8 @@ class PersonTracker:
         al = self.cfg.app_alpha
         t.app = (1 - al) * t.app + al * m.app
 
-    def _birth(self, frame: int, m: PersonMeasurement) -> Track:
+    def birth(self, frame: int, m: PersonMeasurement) -> Track:
+        """A new track from detection ``m``."""
         v0 = self.cfg.init_speed_std ** 2
         P = np.zeros((4, 4))
         P[:2, :2] = m.cov
