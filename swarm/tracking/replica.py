@@ -49,6 +49,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -148,8 +149,7 @@ class _Dormant:
     last: int
 
 
-@dataclass(frozen=True)
-class _Fed:
+class _Fed(NamedTuple):
     """One report as the replica took it: the report and the replica track it went to."""
 
     rep: TrackReport
@@ -168,8 +168,11 @@ def _fused(ms: Sequence[PersonMeasurement]) -> PersonMeasurement:
         return ms[0]
     w = [1.0 / float(m.cov[0, 0]) for m in ms]
     total = sum(w)
-    xy = sum(wi * m.xy for wi, m in zip(w, ms, strict=True)) / total
-    return _point(ms[0].local, xy, 1.0 / total, ms[0].app)
+    x = y = 0.0
+    for wi, m in zip(w, ms, strict=True):
+        mx, my = m.xy.tolist()
+        x, y = x + wi * mx, y + wi * my
+    return _point(ms[0].local, np.array([x / total, y / total]), 1.0 / total, ms[0].app)
 
 
 class FleetReplica:
@@ -183,9 +186,10 @@ class FleetReplica:
         self.robot = robot
         self.cfg = config or ReplicaConfig()
         self.replica = PersonTracker(self.cfg.tracker())
-        # Holds the replica's tracks predicted on to the own frame while naming it (the
-        # replica itself stays a frame behind).
-        self._scratch = PersonTracker(self.cfg.tracker())
+        # The replica's tracks predicted on to the own frame to name it, (from, to, {track
+        # id: (state, covariance)}): the replica stays a frame behind, and its next step
+        # predicts the same (from a frame that has not moved since).
+        self._ahead: tuple[int, int, dict[int, tuple[np.ndarray, np.ndarray]]] | None = None
         self.names: dict[int, _Name] = {}  # replica track id -> name
         self.dormant: dict[int, _Dormant] = {}  # fleet id of an ended replica track -> it
         self.held: dict[int, int] = {}  # own track id -> fleet id used this frame
@@ -205,6 +209,7 @@ class FleetReplica:
             d.clear()
         self._pending.clear()
         self._frame = None
+        self._ahead = None
 
     def stats(self) -> dict[str, object]:
         """For a peer's ``info``: what it holds and what the rules have done so far."""
@@ -238,7 +243,7 @@ class FleetReplica:
         # and fusing the thin shape as if independent made the replica overconfident (IDF1
         # 0.816 -> 0.772 on 48 same-clothes development episodes; docs/association.md).
         v = rep.std_m ** 2 + (self.cfg.wander_mps * dt) ** 2
-        return _point(rep.human, rep.xy + rep.vel * short, v, rep.app)
+        return _point(rep.human, rep.xy + rep.vel * short if short > 0 else rep.xy, v, rep.app)
 
     def _step(self, frame: int) -> None:
         """The replica takes every robot's newest reports of frames before ``frame``."""
@@ -260,32 +265,52 @@ class FleetReplica:
             else:
                 self.dropped += 1
         self._pending = keep
-        self._frame = upto
+        prev, self._frame = self._frame, upto
         # Predicted every frame, reports or not: the naming predicts one frame on from here.
         # (With nobody reporting, tracks still end: a worker gone from every view for longer
         # than max_gap_s is remembered, not kept as a track that any new one could match.)
         if batch or self.replica.tracks:
-            self.replica.predict(upto)
+            ahead = self._ahead
+            known = ahead[2] if ahead is not None and ahead[:2] == (prev, upto) else None
+            self.replica.predict(upto, known)
+        self._ahead = None
         fed: list[_Fed] = []
         fuse: dict[int, tuple[Track, list[PersonMeasurement]]] = {}
-        for robot in sorted(batch):
-            reps = sorted(batch[robot], key=lambda r: r.human)
+        robots = sorted(batch)
+        reps_of = {r: sorted(batch[r], key=lambda rep: rep.human) for r in robots}
+        flat = [rep for r in robots for rep in reps_of[r]]
+        meas = [self._measure(rep, upto) for rep in flat]
+        vels = [rep.vel for rep in flat]
+        # The tracks do not move until every robot's reports are assigned (one fused update
+        # each, below): one cost matrix for all the reports, and rows for the tracks born on
+        # the way (a worker first seen by this frame's reports, which later robots join).
+        tracks0 = list(self.replica.tracks)
+        costs0 = self._costs(tracks0, meas, vels)
+        born: list[Track] = []
+        start = 0
+        for robot in robots:
+            reps = reps_of[robot]
+            cols = slice(start, start + len(reps))
+            start += len(reps)
             self._taken[robot] = reps[0].frame
             if reps[0].frame < upto and robot != self.robot:
                 self.late += len(reps)
-            meas = [self._measure(r, upto) for r in reps]
+            c = costs0[:, cols]
+            if born:
+                c = np.vstack([c, self._costs(born, meas[cols], vels[cols])])
+            rows = tracks0 + born
             got: dict[int, Track] = {}
-            for ti, mi in self._match(self.replica, meas, [r.vel for r in reps]):
-                t = self.replica.tracks[ti]
+            for ti, mi in assign(c):
+                t = rows[ti]
                 got[mi] = t
-                fuse.setdefault(t.id, (t, []))[1].append(meas[mi])
-            for mi, m in enumerate(meas):  # later robots' reports of this worker find it
+                fuse.setdefault(t.id, (t, []))[1].append(meas[cols.start + mi])
+            for mi in range(len(reps)):
                 if mi not in got:
-                    got[mi] = self.replica.birth(upto, m)
-            tracks = [got[i] for i in range(len(meas))]
-            for rep, t in zip(reps, tracks, strict=True):
-                fed.append(_Fed(rep, t))
-                self._name_fed(rep, t, upto)
+                    got[mi] = self.replica.birth(upto, meas[cols.start + mi])
+                    born.append(got[mi])
+            for mi, rep in enumerate(reps):
+                fed.append(_Fed(rep, got[mi]))
+                self._name_fed(rep, got[mi], upto)
         for t, ms in fuse.values():
             self.replica.correct(upto, t, _fused(ms))
         for t in self.replica.prune(upto):
@@ -309,20 +334,21 @@ class FleetReplica:
                 self._own_replica[own] = self.names[t.id].key
         self._own_track_of = {k: v for k, v in self._own_track_of.items() if k[0] > upto}
 
-    def _match(self, tracker: PersonTracker, meas: Sequence[PersonMeasurement],
-               vels: Sequence[np.ndarray]) -> list[tuple[int, int]]:
-        """The trackers' assignment of ``meas`` to ``tracker``'s tracks, with a velocity term:
+    def _costs(self, tracks: Sequence[Track], meas: Sequence[PersonMeasurement],
+               vels: Sequence[np.ndarray]) -> np.ndarray:
+        """The trackers' assignment costs of ``meas`` to ``tracks`` with a velocity term:
         ``vels`` are the velocities the measurements' senders estimated (m/s)."""
-        c = tracker.cost_matrix(list(meas))
+        c = self.replica.cost_matrix(meas, tracks)
         sig2 = self.cfg.velocity_sigma_mps ** 2
-        if sig2 > 0:
-            for i, t in enumerate(tracker.tracks):
-                tvx, tvy = float(t.s[2]), float(t.s[3])
-                for j, v in enumerate(vels):
+        if sig2 > 0 and c.size:
+            vs = [v.tolist() for v in vels]
+            for i, t in enumerate(tracks):
+                tvx, tvy = t.s[2:].tolist()
+                for j, (vx, vy) in enumerate(vs):
                     if c[i, j] < FORBIDDEN:
-                        dx, dy = float(v[0]) - tvx, float(v[1]) - tvy
+                        dx, dy = vx - tvx, vy - tvy
                         c[i, j] += 0.5 * (dx * dx + dy * dy) / sig2
-        return assign(c)
+        return c
 
     def _holder(self, human: int, other_than: int) -> int | None:
         for tid, n in self.names.items():
@@ -380,16 +406,15 @@ class FleetReplica:
         by_robot: dict[int, set[str]] = {}
         for f in fed:
             by_robot.setdefault(f.track.id, set()).add(f.rep.robot)
-        live = [t for t in self.replica.tracks if t.id in self.names and t.last == frame]
+        live = [(t, t.s[:2].tolist(), t.P[:2, :2].tolist()) for t in self.replica.tracks
+                if t.id in self.names and t.last == frame]
         gone: dict[int, Track] = {}
         runs: dict[tuple[int, int], int] = {}
-        for i, a in enumerate(live):
-            for b in live[i + 1:]:
+        for i, (a, (ax, ay), ((axx, axy), (_, ayy))) in enumerate(live):
+            for b, (bx, by), ((bxx, bxy), (_, byy)) in live[i + 1:]:
                 if a.id in gone or b.id in gone:
                     continue
-                d2, _ = mahalanobis2(float(a.s[0] - b.s[0]), float(a.s[1] - b.s[1]),
-                                     float(a.P[0, 0] + b.P[0, 0]), float(a.P[0, 1] + b.P[0, 1]),
-                                     float(a.P[1, 1] + b.P[1, 1]))
+                d2, _ = mahalanobis2(ax - bx, ay - by, axx + bxx, axy + bxy, ayy + byy)
                 close = d2 < self.cfg.duplicate_chi2 and \
                     not (by_robot.get(a.id, set()) & by_robot.get(b.id, set()))
                 key = (a.id, b.id)
@@ -412,14 +437,17 @@ class FleetReplica:
     def _predicted(self, frame: int) -> list[tuple[Track, _Name]]:
         """Named replica tracks predicted on to ``frame`` (copies: the replica stays put)."""
         tr = self.replica
-        steps = max(1, frame - (self._frame if self._frame is not None else frame - 1))
+        base = self._frame if self._frame is not None else frame - 1
+        steps = max(1, frame - base)
         out = []
+        states: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for t in tr.tracks:
             n = self.names.get(t.id)
             if n is None:
                 continue
-            s, P = tr.ahead(t.s, t.P, steps)
+            s, P = states[t.id] = tr.ahead(t.s, t.P, steps)
             out.append((Track(t.id, s, P, t.app, t.born, t.last), n))
+        self._ahead = (base, base + steps, states)
         return out
 
     def assign(self, frame: int, matched: Sequence[Track], alive: Iterable[Track]
@@ -435,10 +463,9 @@ class FleetReplica:
         predicted = self._predicted(frame)
         peek: dict[int, tuple[int, int]] = {}
         if predicted and meas:
-            self._scratch.tracks = [t for t, _ in predicted]
-            pairs = self._match(self._scratch, meas, [t.vel for t in matched])
+            pairs = assign(self._costs([t for t, _ in predicted], meas,
+                                       [t.vel for t in matched]))
             peek = {mi: predicted[ti][1].key for ti, mi in pairs}
-            self._scratch.tracks = []
         used = {peek[i] for i in peek}
         names: list[tuple[int, int]] = []
         for i, t in enumerate(matched):

@@ -25,6 +25,7 @@ Track ids are this robot's own (1, 2, ...): they mean nothing to other robots;
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -111,8 +112,11 @@ def assign(c: np.ndarray) -> list[tuple[int, int]]:
     if c.size == 0:
         return []
     if 1 in c.shape:  # one track or one detection: the assignment is the cheapest pair
-        i, k = np.unravel_index(int(np.argmin(c)), c.shape)
-        return [(int(i), int(k))] if c[i, k] < FORBIDDEN else []
+        flat = c.ravel().tolist()
+        k = min(range(len(flat)), key=flat.__getitem__)  # the first of equal minima
+        if flat[k] >= FORBIDDEN:
+            return []
+        return [(k, 0)] if c.shape[1] == 1 else [(0, k)]
     rows, cols = linear_sum_assignment(c)
     return [(int(r), int(k)) for r, k in zip(rows, cols, strict=True) if c[r, k] < FORBIDDEN]
 
@@ -148,12 +152,16 @@ class PersonTracker:
         self.prune(frame)
         return matched
 
-    def predict(self, frame: int) -> None:
-        """Every track's state predicted on to ``frame`` (one step at least)."""
+    def predict(self, frame: int,
+                known: Mapping[int, tuple[np.ndarray, np.ndarray]] | None = None) -> None:
+        """Every track's state predicted on to ``frame`` (one step at least). ``known``: track
+        id -> (state, covariance) already predicted to ``frame`` from the current ones (the
+        fleet replica predicts its tracks a frame ahead to name the own detections)."""
         steps = 1 if self._frame is None else max(1, frame - self._frame)
         self._frame = frame
         for t in self.tracks:
-            t.s, t.P = self.ahead(t.s, t.P, steps)
+            done = known.get(t.id) if known else None
+            t.s, t.P = done if done is not None else self.ahead(t.s, t.P, steps)
 
     def ahead(self, s: np.ndarray, P: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """State (4,) and covariance (4, 4) predicted ``steps`` frames on."""
@@ -197,16 +205,22 @@ class PersonTracker:
             return []
         return assign(self.cost_matrix(meas))
 
-    def cost_matrix(self, meas: list[PersonMeasurement]) -> np.ndarray:
-        """(tracks, detections) assignment cost, FORBIDDEN outside the gates."""
+    def cost_matrix(self, meas: Sequence[PersonMeasurement],
+                    tracks: Sequence[Track] | None = None) -> np.ndarray:
+        """(tracks, detections) assignment cost, FORBIDDEN outside the gates; ``tracks``: this
+        tracker's own unless given (the same gates and costs for another set of tracks)."""
         cfg = self.cfg
+        tracks = self.tracks if tracks is None else tracks
         # A handful of tracks and detections: plain floats beat NumPy's per-call overhead.
-        c = np.full((len(self.tracks), len(meas)), FORBIDDEN)
-        ms = [(float(m.xy[0]), float(m.xy[1]), float(m.cov[0, 0]), float(m.cov[0, 1]),
-               float(m.cov[1, 1]), m.app.tolist()) for m in meas]
-        for i, t in enumerate(self.tracks):
-            tx, ty = float(t.s[0]), float(t.s[1])
-            pxx, pxy, pyy = float(t.P[0, 0]), float(t.P[0, 1]), float(t.P[1, 1])
+        c = np.full((len(tracks), len(meas)), FORBIDDEN)
+        ms = []
+        for m in meas:
+            (rxx, rxy), (_, ryy) = m.cov.tolist()
+            x, y = m.xy.tolist()
+            ms.append((x, y, rxx, rxy, ryy, m.app.tolist()))
+        for i, t in enumerate(tracks):
+            tx, ty = t.s[:2].tolist()
+            (pxx, pxy), (_, pyy) = t.P[:2, :2].tolist()
             tapp = t.app.tolist()
             for j, (mx, my, rxx, rxy, ryy, app) in enumerate(ms):
                 da = math.dist(app, tapp)
@@ -221,25 +235,41 @@ class PersonTracker:
         return c
 
     def _correct(self, t: Track, m: PersonMeasurement) -> None:
-        # Position-only measurement (H = [I 0]): the gain needs the 2x2 innovation inverse
-        # only, written out rather than through np.linalg (this runs per person per frame).
-        P, R = t.P, m.cov
-        a, b, d = P[0, 0] + R[0, 0], P[0, 1] + R[0, 1], P[1, 1] + R[1, 1]
+        # Position-only measurement (H = [I 0]), in plain floats: NumPy's per-call overhead
+        # on 4x4 matrices was most of the cost, and this runs per person per frame (the fleet
+        # replica's tracks too). Gain K = P[:, :2] S^-1 with the 2x2 innovation covariance
+        # S = P[:2, :2] + R inverted in closed form.
+        p = t.P.tolist()
+        (r00, r01), (_, r11) = m.cov.tolist()
+        a, b, d = p[0][0] + r00, p[0][1] + r01, p[1][1] + r11
         det = a * d - b * b
-        s_inv = np.array([[d, -b], [-b, a]]) / det
-        K = P[:, :2] @ s_inv  # (4, 2)
-        t.s = t.s + K @ (m.xy - t.s[:2])
+        ia, ib, id_ = d / det, -b / det, a / det
+        K = [(row[0] * ia + row[1] * ib, row[0] * ib + row[1] * id_) for row in p]
+        s = t.s.tolist()
+        mx, my = m.xy.tolist()
+        zx, zy = mx - s[0], my - s[1]
+        t.s = np.array([si + k0 * zx + k1 * zy for si, (k0, k1) in zip(s, K, strict=True)])
         # Joseph form, (I - KH) P (I - KH)^T + K R K^T, not P - K H P: after a gap of a few
         # frames (a peer that skips late frames, a camera that drops some) the predicted P
         # dwarfs the thin ray-shaped R, and the short form's rounding grew into an
         # asymmetric, indefinite P within a few hundred updates (a log of a negative
-        # determinant in the gate). This form stays symmetric positive definite.
-        A = np.eye(4)
-        A[:, :2] -= K
-        P = A @ P @ A.T + K @ R @ K.T
-        t.P = 0.5 * (P + P.T)
+        # determinant in the gate). This form stays symmetric positive definite; it is
+        # computed as B = (I - KH) P, then B (I - KH)^T + K R K^T, upper triangle mirrored.
+        B = [[p[i][j] - K[i][0] * p[0][j] - K[i][1] * p[1][j] for j in range(4)]
+             for i in range(4)]
+        out = [[0.0] * 4 for _ in range(4)]
+        for i in range(4):
+            ki0, ki1 = K[i]
+            bi = B[i]
+            kr0, kr1 = ki0 * r00 + ki1 * r01, ki0 * r01 + ki1 * r11  # (K R)[i]
+            for j in range(i, 4):
+                kj0, kj1 = K[j]
+                out[i][j] = out[j][i] = (bi[j] - bi[0] * kj0 - bi[1] * kj1
+                                         + kr0 * kj0 + kr1 * kj1)
+        t.P = np.array(out)
         al = self.cfg.app_alpha
-        t.app = (1 - al) * t.app + al * m.app
+        t.app = np.array([(1 - al) * a + al * b
+                          for a, b in zip(t.app.tolist(), m.app.tolist(), strict=True)])
 
     def birth(self, frame: int, m: PersonMeasurement) -> Track:
         """A new track from detection ``m``."""

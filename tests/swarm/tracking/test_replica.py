@@ -181,3 +181,25 @@ def test_the_replica_is_predicted_on_through_frames_nobody_reports():
     # Predicted on to frame 14, three steps: moved at its velocity, less certain.
     assert float(t.s[0]) == pytest.approx(x + 3 * 0.1 * vx)
     assert float(t.P[0, 0]) > var
+
+
+def test_a_step_takes_the_namings_prediction_and_ends_where_it_would_have():
+    # The naming predicts the replica's tracks on to the own frame; the next step predicts
+    # them to that same frame and takes those states. Two replicas, one of which forgets the
+    # naming's prediction before every step: the same tracks, states and names.
+    walk = [(2.0 + 0.1 * k, 2.0) for k in range(12)]
+    a, b = FleetReplica("r1"), FleetReplica("r1")
+    for k in range(12):
+        for f in (a, b):
+            if f is b:
+                f._ahead = None
+            t = own_track(1, walk[k], k)
+            t.s[2] = 1.0
+            f.assign(k, [t], [t])
+            f.receive([report("r2", k, 7, 0, (walk[k][0], 2.1), vel=(1.0, 0.0))])
+    assert a._ahead is not None and a._ahead[1] == 11
+    assert [t.id for t in a.replica.tracks] == [t.id for t in b.replica.tracks]
+    for ta, tb in zip(a.replica.tracks, b.replica.tracks, strict=True):
+        np.testing.assert_allclose(ta.s, tb.s, rtol=1e-12)
+        np.testing.assert_allclose(ta.P, tb.P, rtol=1e-12)
+    assert {n.key for n in a.names.values()} == {n.key for n in b.names.values()}

@@ -8,7 +8,7 @@ import pytest
 from swarm.tracking import FleetConfig, FleetIds, PersonTracker, RobotIdentity, TrackerConfig
 from swarm.tracking.fleet import MAX_FLEET_ID, TrackReport, mint_id
 from swarm.tracking.measure import PersonMeasurement, measure_persons, ray_covariance
-from swarm.tracking.tracker import Track
+from swarm.tracking.tracker import FORBIDDEN, Track, assign
 from tests.swarm.tracking.scenes import BLUE, RED, Robot, Worker, line, observe
 
 
@@ -72,6 +72,59 @@ def test_a_worker_seen_every_few_frames_keeps_one_track_and_a_positive_covarianc
         assert np.linalg.eigvalsh(t.P).min() > 0
     assert ids == {1}
     assert np.hypot(*(t.xy - xy)) < 1.0
+
+
+def test_a_correction_is_the_kalman_update_in_joseph_form():
+    # The plain-float update against the textbook matrices: K = P H^T S^-1,
+    # P' = (I - KH) P (I - KH)^T + K R K^T, s' = s + K (z - Hs), on a hand-built state.
+    tr = PersonTracker()
+    A = np.array([[1.0, 0.2, 0.1, 0.0], [0.3, 0.8, 0.0, 0.2], [0.0, 0.1, 0.5, 0.1],
+                  [0.2, 0.0, 0.1, 0.6]])
+    P = A @ A.T + 0.05 * np.eye(4)
+    s = np.array([1.0, 2.0, 0.5, -0.3])
+    m = meas(1.4, 1.7)
+    t = Track(1, s.copy(), P.copy(), np.array([0.5, 0.5, 0.5]), born=0, last=0)
+    tr.correct(1, t, m)
+    H = np.hstack([np.eye(2), np.zeros((2, 2))])
+    K = P @ H.T @ np.linalg.inv(H @ P @ H.T + m.cov)
+    IKH = np.eye(4) - K @ H
+    np.testing.assert_allclose(t.s, s + K @ (m.xy - H @ s), rtol=1e-12)
+    np.testing.assert_allclose(t.P, IKH @ P @ IKH.T + K @ m.cov @ K.T, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(t.P, t.P.T)
+    alpha = tr.cfg.app_alpha
+    np.testing.assert_allclose(t.app, (1 - alpha) * 0.5 + alpha * np.asarray(RED))
+
+
+def test_predicting_k_frames_at_once_is_k_single_steps_and_known_states_are_taken():
+    tr = PersonTracker()
+    tr.update(0, [meas(1.0, 1.0)])
+    tr.update(1, [meas(1.1, 1.0)])
+    (t,) = tr.tracks
+    s, P = tr.ahead(t.s, t.P, 3)
+    s1, P1 = t.s, t.P
+    for _ in range(3):
+        s1, P1 = tr.ahead(s1, P1, 1)
+    np.testing.assert_allclose(s, s1)
+    np.testing.assert_allclose(P, P1)
+    # States already predicted to the frame (the replica's own) are taken, not recomputed.
+    given = (np.array([9.0, 9.0, 0.0, 0.0]), np.eye(4))
+    tr.predict(2, known={t.id: given})
+    assert tr.tracks[0].s is given[0]
+
+
+def test_cost_matrix_scores_given_tracks_as_its_own_and_assign_picks_the_cheapest():
+    tr = PersonTracker()
+    tr.update(0, [meas(1.0, 1.0, row=0), meas(5.0, 1.0, BLUE, row=1)])
+    ms = [meas(5.1, 1.0, BLUE, row=0), meas(1.1, 1.0, row=1)]
+    own = tr.cost_matrix(ms)
+    np.testing.assert_array_equal(tr.cost_matrix(ms, list(tr.tracks)), own)
+    np.testing.assert_array_equal(tr.cost_matrix(ms, tr.tracks[1:]), own[1:])
+    assert tr.cost_matrix(ms, []).shape == (0, 2)
+    assert sorted(assign(own)) == [(0, 1), (1, 0)]
+    # One row or one column: the cheapest pair, none when every pair is outside the gates.
+    assert assign(own[1:]) == [(0, 0)]
+    assert assign(own[:, 1:]) == [(0, 0)]
+    assert assign(np.full((1, 3), FORBIDDEN)) == []
 
 
 def test_two_workers_apart_are_two_tracks_and_appearance_keeps_them_apart():
