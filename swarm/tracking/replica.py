@@ -58,6 +58,7 @@ from swarm.tracking.measure import PersonMeasurement
 from swarm.tracking.tracker import (
     FORBIDDEN,
     PersonTracker,
+    Point,
     Track,
     TrackerConfig,
     assign,
@@ -162,17 +163,17 @@ def _point(local: int, xy: np.ndarray, var: float, app: np.ndarray) -> PersonMea
                              app=app, range_m=0.0, conf=1.0)
 
 
-def _fused(ms: Sequence[PersonMeasurement]) -> PersonMeasurement:
-    """Isotropic measurements of one worker in one frame as one (information form)."""
-    if len(ms) == 1:
-        return ms[0]
-    w = [1.0 / float(m.cov[0, 0]) for m in ms]
+def _fused(points: Sequence[Point]) -> tuple[float, float, float]:
+    """Isotropic measurements of one worker in one frame as one (information form): x, y
+    and variance."""
+    if len(points) == 1:
+        return points[0][0], points[0][1], points[0][2]
+    w = [1.0 / p[2] for p in points]
     total = sum(w)
     x = y = 0.0
-    for wi, m in zip(w, ms, strict=True):
-        mx, my = m.xy.tolist()
-        x, y = x + wi * mx, y + wi * my
-    return _point(ms[0].local, np.array([x / total, y / total]), 1.0 / total, ms[0].app)
+    for wi, p in zip(w, points, strict=True):
+        x, y = x + wi * p[0], y + wi * p[1]
+    return x / total, y / total, 1.0 / total
 
 
 class FleetReplica:
@@ -234,7 +235,7 @@ class FleetReplica:
 
     # -- the replica ---------------------------------------------------------------------------
 
-    def _measure(self, rep: TrackReport, frame: int) -> PersonMeasurement:
+    def _measure(self, rep: TrackReport, frame: int) -> Point:
         """``rep`` as a measurement at ``frame`` (later than its own if it came late)."""
         dt = (frame - rep.frame) * self.cfg.dt_s
         short = min(dt, self.cfg.extrapolate_s)
@@ -243,7 +244,11 @@ class FleetReplica:
         # and fusing the thin shape as if independent made the replica overconfident (IDF1
         # 0.816 -> 0.772 on 48 same-clothes development episodes; docs/association.md).
         v = rep.std_m ** 2 + (self.cfg.wander_mps * dt) ** 2
-        return _point(rep.human, rep.xy + rep.vel * short if short > 0 else rep.xy, v, rep.app)
+        x, y = rep.xy.tolist()
+        if short > 0:
+            vx, vy = rep.vel.tolist()
+            x, y = x + vx * short, y + vy * short
+        return x, y, v, 0.0, v, rep.app.tolist()
 
     def _step(self, frame: int) -> None:
         """The replica takes every robot's newest reports of frames before ``frame``."""
@@ -275,7 +280,7 @@ class FleetReplica:
             self.replica.predict(upto, known)
         self._ahead = None
         fed: list[_Fed] = []
-        fuse: dict[int, tuple[Track, list[PersonMeasurement]]] = {}
+        fuse: dict[int, tuple[Track, list[Point], np.ndarray]] = {}
         robots = sorted(batch)
         reps_of = {r: sorted(batch[r], key=lambda rep: rep.human) for r in robots}
         flat = [rep for r in robots for rep in reps_of[r]]
@@ -303,16 +308,19 @@ class FleetReplica:
             for ti, mi in assign(c):
                 t = rows[ti]
                 got[mi] = t
-                fuse.setdefault(t.id, (t, []))[1].append(meas[cols.start + mi])
-            for mi in range(len(reps)):
+                fuse.setdefault(t.id, (t, [], reps[mi].app))[1].append(meas[cols.start + mi])
+            for mi, rep in enumerate(reps):
                 if mi not in got:
-                    got[mi] = self.replica.birth(upto, meas[cols.start + mi])
+                    x, y, v = meas[cols.start + mi][:3]
+                    got[mi] = self.replica.birth(upto, _point(rep.human, np.array([x, y]), v,
+                                                              rep.app))
                     born.append(got[mi])
             for mi, rep in enumerate(reps):
                 fed.append(_Fed(rep, got[mi]))
                 self._name_fed(rep, got[mi], upto)
-        for t, ms in fuse.values():
-            self.replica.correct(upto, t, _fused(ms))
+        for t, ms, app in fuse.values():  # the appearance: of the first report
+            x, y, v = _fused(ms)
+            self.replica.correct(upto, t, _point(t.id, np.array([x, y]), v, app))
         for t in self.replica.prune(upto):
             n = self.names.pop(t.id, None)
             if n is not None:
@@ -334,11 +342,11 @@ class FleetReplica:
                 self._own_replica[own] = self.names[t.id].key
         self._own_track_of = {k: v for k, v in self._own_track_of.items() if k[0] > upto}
 
-    def _costs(self, tracks: Sequence[Track], meas: Sequence[PersonMeasurement],
+    def _costs(self, tracks: Sequence[Track], meas: Sequence[Point],
                vels: Sequence[np.ndarray]) -> np.ndarray:
         """The trackers' assignment costs of ``meas`` to ``tracks`` with a velocity term:
         ``vels`` are the velocities the measurements' senders estimated (m/s)."""
-        c = self.replica.cost_matrix(meas, tracks)
+        c = self.replica.point_costs(meas, tracks)
         sig2 = self.cfg.velocity_sigma_mps ** 2
         if sig2 > 0 and c.size:
             vs = [v.tolist() for v in vels]
@@ -459,7 +467,8 @@ class FleetReplica:
         alive_ids = {t.id for t in alive}
         self._own_replica = {k: v for k, v in self._own_replica.items() if k in alive_ids}
         stds = [shared_std(t, self.cfg.pose_std_m, self.cfg.pose_std_deg) for t in matched]
-        meas = [_point(t.id, t.xy, s * s, t.app) for t, s in zip(matched, stds, strict=True)]
+        meas: list[Point] = [(*t.xy.tolist(), s * s, 0.0, s * s, t.app.tolist())
+                             for t, s in zip(matched, stds, strict=True)]
         predicted = self._predicted(frame)
         peek: dict[int, tuple[int, int]] = {}
         if predicted and meas:

@@ -40,6 +40,9 @@ from swarm.tracking.measure import PersonMeasurement
 GATE_CHI2 = 30.0
 # Cost of a forbidden pair in the assignment matrix (never chosen while any finite one fits).
 FORBIDDEN = 1e6
+# A position measurement in plain floats: x, y (m), its covariance's xx, xy, yy (m^2) and the
+# appearance (mean RGB).
+Point = tuple[float, float, float, float, float, list[float]]
 
 
 @dataclass
@@ -209,20 +212,25 @@ class PersonTracker:
                     tracks: Sequence[Track] | None = None) -> np.ndarray:
         """(tracks, detections) assignment cost, FORBIDDEN outside the gates; ``tracks``: this
         tracker's own unless given (the same gates and costs for another set of tracks)."""
-        cfg = self.cfg
-        tracks = self.tracks if tracks is None else tracks
-        # A handful of tracks and detections: plain floats beat NumPy's per-call overhead.
-        c = np.full((len(tracks), len(meas)), FORBIDDEN)
-        ms = []
+        points = []
         for m in meas:
             (rxx, rxy), (_, ryy) = m.cov.tolist()
             x, y = m.xy.tolist()
-            ms.append((x, y, rxx, rxy, ryy, m.app.tolist()))
+            points.append((x, y, rxx, rxy, ryy, m.app.tolist()))
+        return self.point_costs(points, tracks)
+
+    def point_costs(self, points: Sequence[Point], tracks: Sequence[Track] | None = None
+                    ) -> np.ndarray:
+        """:meth:`cost_matrix` of measurements given in plain floats (:data:`Point`)."""
+        cfg = self.cfg
+        tracks = self.tracks if tracks is None else tracks
+        # A handful of tracks and detections: plain floats beat NumPy's per-call overhead.
+        c = np.full((len(tracks), len(points)), FORBIDDEN)
         for i, t in enumerate(tracks):
             tx, ty = t.s[:2].tolist()
             (pxx, pxy), (_, pyy) = t.P[:2, :2].tolist()
             tapp = t.app.tolist()
-            for j, (mx, my, rxx, rxy, ryy, app) in enumerate(ms):
+            for j, (mx, my, rxx, rxy, ryy, app) in enumerate(points):
                 da = math.dist(app, tapp)
                 if da > cfg.app_gate:
                     continue
