@@ -257,23 +257,21 @@ class PersonTracker:
         mx, my = m.xy.tolist()
         zx, zy = mx - s[0], my - s[1]
         t.s = np.array([si + k0 * zx + k1 * zy for si, (k0, k1) in zip(s, K, strict=True)])
-        # Joseph form, (I - KH) P (I - KH)^T + K R K^T, not P - K H P: after a gap of a few
-        # frames (a peer that skips late frames, a camera that drops some) the predicted P
-        # dwarfs the thin ray-shaped R, and the short form's rounding grew into an
+        # P' = P - K S K^T = P - K P[:2, :], each entry of the upper triangle computed once
+        # and mirrored. Not P - KHP as a matrix product: after a gap of a few frames (a peer
+        # that skips late frames, a camera that drops some) the predicted P dwarfs the thin
+        # ray-shaped R, and the product's two triangles, rounded apart, grew into an
         # asymmetric, indefinite P within a few hundred updates (a log of a negative
-        # determinant in the gate). This form stays symmetric positive definite; it is
-        # computed as B = (I - KH) P, then B (I - KH)^T + K R K^T, upper triangle mirrored.
-        B = [[p[i][j] - K[i][0] * p[0][j] - K[i][1] * p[1][j] for j in range(4)]
-             for i in range(4)]
+        # determinant in the gate). Symmetric by construction, this stays positive definite
+        # as Joseph's form (I - KH) P (I - KH)^T + K R K^T did, at a third of its products
+        # (tests/swarm/tracking/test_tracker.py checks both).
         out = [[0.0] * 4 for _ in range(4)]
         for i in range(4):
             ki0, ki1 = K[i]
-            bi = B[i]
-            kr0, kr1 = ki0 * r00 + ki1 * r01, ki0 * r01 + ki1 * r11  # (K R)[i]
+            pi = p[i]
             for j in range(i, 4):
-                kj0, kj1 = K[j]
-                out[i][j] = out[j][i] = (bi[j] - bi[0] * kj0 - bi[1] * kj1
-                                         + kr0 * kj0 + kr1 * kj1)
+                pj = p[j]
+                out[i][j] = out[j][i] = pi[j] - ki0 * pj[0] - ki1 * pj[1]
         t.P = np.array(out)
         al = self.cfg.app_alpha
         t.app = np.array([(1 - al) * a + al * b

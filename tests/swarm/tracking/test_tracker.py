@@ -74,9 +74,10 @@ def test_a_worker_seen_every_few_frames_keeps_one_track_and_a_positive_covarianc
     assert np.hypot(*(t.xy - xy)) < 1.0
 
 
-def test_a_correction_is_the_kalman_update_in_joseph_form():
-    # The plain-float update against the textbook matrices: K = P H^T S^-1,
-    # P' = (I - KH) P (I - KH)^T + K R K^T, s' = s + K (z - Hs), on a hand-built state.
+def test_a_correction_is_the_kalman_update():
+    # The plain-float update against the textbook matrices on a hand-built state:
+    # K = P H^T S^-1, s' = s + K (z - Hs), and P' both as (I - KH) P and in Joseph's form
+    # (I - KH) P (I - KH)^T + K R K^T (equal for this K), exactly symmetric.
     tr = PersonTracker()
     A = np.array([[1.0, 0.2, 0.1, 0.0], [0.3, 0.8, 0.0, 0.2], [0.0, 0.1, 0.5, 0.1],
                   [0.2, 0.0, 0.1, 0.6]])
@@ -89,6 +90,7 @@ def test_a_correction_is_the_kalman_update_in_joseph_form():
     K = P @ H.T @ np.linalg.inv(H @ P @ H.T + m.cov)
     IKH = np.eye(4) - K @ H
     np.testing.assert_allclose(t.s, s + K @ (m.xy - H @ s), rtol=1e-12)
+    np.testing.assert_allclose(t.P, IKH @ P, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(t.P, IKH @ P @ IKH.T + K @ m.cov @ K.T, rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(t.P, t.P.T)
     alpha = tr.cfg.app_alpha
