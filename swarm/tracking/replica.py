@@ -163,17 +163,17 @@ def _point(local: int, xy: np.ndarray, var: float, app: np.ndarray) -> PersonMea
                              app=app, range_m=0.0, conf=1.0)
 
 
-def _fused(points: Sequence[Point]) -> tuple[float, float, float]:
-    """Isotropic measurements of one worker in one frame as one (information form): x, y
-    and variance."""
+def _fused(points: Sequence[Point]) -> Point:
+    """Isotropic measurements of one worker in one frame as one (information form; the
+    appearance of the first)."""
     if len(points) == 1:
-        return points[0][0], points[0][1], points[0][2]
+        return points[0]
     w = [1.0 / p[2] for p in points]
     total = sum(w)
     x = y = 0.0
     for wi, p in zip(w, points, strict=True):
         x, y = x + wi * p[0], y + wi * p[1]
-    return x / total, y / total, 1.0 / total
+    return x / total, y / total, 1.0 / total, 0.0, 1.0 / total, points[0][5]
 
 
 class FleetReplica:
@@ -280,7 +280,7 @@ class FleetReplica:
             self.replica.predict(upto, known)
         self._ahead = None
         fed: list[_Fed] = []
-        fuse: dict[int, tuple[Track, list[Point], np.ndarray]] = {}
+        fuse: dict[int, tuple[Track, list[Point]]] = {}
         robots = sorted(batch)
         reps_of = {r: sorted(batch[r], key=lambda rep: rep.human) for r in robots}
         flat = [rep for r in robots for rep in reps_of[r]]
@@ -308,7 +308,7 @@ class FleetReplica:
             for ti, mi in assign(c):
                 t = rows[ti]
                 got[mi] = t
-                fuse.setdefault(t.id, (t, [], reps[mi].app))[1].append(meas[cols.start + mi])
+                fuse.setdefault(t.id, (t, []))[1].append(meas[cols.start + mi])
             for mi, rep in enumerate(reps):
                 if mi not in got:
                     x, y, v = meas[cols.start + mi][:3]
@@ -318,9 +318,8 @@ class FleetReplica:
             for mi, rep in enumerate(reps):
                 fed.append(_Fed(rep, got[mi]))
                 self._name_fed(rep, got[mi], upto)
-        for t, ms, app in fuse.values():  # the appearance: of the first report
-            x, y, v = _fused(ms)
-            self.replica.correct(upto, t, _point(t.id, np.array([x, y]), v, app))
+        for t, ms in fuse.values():
+            self.replica.correct_point(upto, t, _fused(ms))
         for t in self.replica.prune(upto):
             n = self.names.pop(t.id, None)
             if n is not None:

@@ -190,7 +190,13 @@ class PersonTracker:
 
     def correct(self, frame: int, t: Track, m: PersonMeasurement) -> None:
         """Track ``t`` takes detection ``m`` at ``frame``."""
-        self._correct(t, m)
+        (rxx, rxy), (_, ryy) = m.cov.tolist()
+        self.correct_point(frame, t, (*m.xy.tolist(), rxx, rxy, ryy, m.app.tolist()))
+
+    def correct_point(self, frame: int, t: Track, z: Point) -> None:
+        """:meth:`correct` with a measurement in plain floats (the fleet replica's fused
+        reports)."""
+        self._correct(t, z)
         t.gap_frames = frame - t.last
         t.last, t.hits = frame, t.hits + 1
 
@@ -242,19 +248,18 @@ class PersonTracker:
                 c[i, j] = 0.5 * d2 + 0.5 * logdet + 0.5 * (da / cfg.app_sigma) ** 2
         return c
 
-    def _correct(self, t: Track, m: PersonMeasurement) -> None:
+    def _correct(self, t: Track, z: Point) -> None:
         # Position-only measurement (H = [I 0]), in plain floats: NumPy's per-call overhead
         # on 4x4 matrices was most of the cost, and this runs per person per frame (the fleet
         # replica's tracks too). Gain K = P[:, :2] S^-1 with the 2x2 innovation covariance
         # S = P[:2, :2] + R inverted in closed form.
         p = t.P.tolist()
-        (r00, r01), (_, r11) = m.cov.tolist()
+        mx, my, r00, r01, r11, app = z
         a, b, d = p[0][0] + r00, p[0][1] + r01, p[1][1] + r11
         det = a * d - b * b
         ia, ib, id_ = d / det, -b / det, a / det
         K = [(row[0] * ia + row[1] * ib, row[0] * ib + row[1] * id_) for row in p]
         s = t.s.tolist()
-        mx, my = m.xy.tolist()
         zx, zy = mx - s[0], my - s[1]
         t.s = np.array([si + k0 * zx + k1 * zy for si, (k0, k1) in zip(s, K, strict=True)])
         # P' = P - K S K^T = P - K P[:2, :], each entry of the upper triangle computed once
@@ -275,7 +280,7 @@ class PersonTracker:
         t.P = np.array(out)
         al = self.cfg.app_alpha
         t.app = np.array([(1 - al) * a + al * b
-                          for a, b in zip(t.app.tolist(), m.app.tolist(), strict=True)])
+                          for a, b in zip(t.app.tolist(), app, strict=True)])
 
     def birth(self, frame: int, m: PersonMeasurement) -> Track:
         """A new track from detection ``m``."""
