@@ -9,6 +9,7 @@ from typing import Any
 from codec import ID_PATTERN
 from peer.delay_line import check_delay_ms
 from swarm.detector_spec import parse_detector
+from swarm.tracking.naming import NAMINGS
 
 # Robot and fleet ids become single key-expression chunks (the codec's ID_PATTERN).
 _ID = re.compile(ID_PATTERN)
@@ -103,8 +104,6 @@ class PeerConfig:
             raise ValueError("torch_threads must be >= 1")
         if self.identity not in IDENTITY_MODES:
             raise ValueError(f"identity must be one of {IDENTITY_MODES}, got {self.identity!r}")
-        from swarm.tracking.identify import NAMINGS  # here: the tracking loads scipy
-
         if self.naming not in NAMINGS:
             raise ValueError(f"--naming must be one of {NAMINGS}, got {self.naming!r}")
         parse_detector(self.detector)  # InputError naming the flag

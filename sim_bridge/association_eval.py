@@ -49,7 +49,7 @@ from swarm.consensus import SimpleVote, consensus
 from swarm.runtime import RobotPerception
 from swarm.seeds import association_seeds
 from swarm.tracking import RobotIdentity
-from swarm.tracking.identify import NAMINGS
+from swarm.tracking.naming import NAMINGS
 
 log = logging.getLogger(__name__)
 
@@ -77,7 +77,7 @@ class AssociationEvalConfig:
     # loaded host, a slow link; docs/association.md, "Late reports"); 0: by the next frame.
     report_delay_ms: float = 0.0
     workers: int = 1
-    # How the robots name workers fleet-wide (swarm.tracking.identify.NAMINGS): the replica
+    # How the robots name workers fleet-wide (swarm.tracking.naming.NAMINGS): the replica
     # fleet tracker, or the naming rules (ablation).
     naming: str = "replica"
 

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from swarm.tracking.naming import NAMINGS
 from swarm_cli.errors import usage_error
 
 log = logging.getLogger("swarm.bench")
@@ -156,7 +157,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--tracking-frames", type=int, default=300,
                    help="tracking_us, tracking16_us: world frames replayed (x --robots, x 16 "
                         "robot-frames)")
-    p.add_argument("--naming", choices=("replica", "rules"), default="replica",
+    p.add_argument("--naming", choices=NAMINGS, default=NAMINGS[0],
                    help="tracking_us, tracking16_us: how the robots name workers fleet-wide")
     p.add_argument("--onnx-model", default=None, metavar="MODEL.onnx",
                    help="onnx_detect_us: time this YOLO export (default: a generated one)")

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from swarm.seeds import derived_seed
+from swarm.tracking.naming import NAMINGS
 from swarm_cli.camera_args import CameraOptions, add_camera_args, camera_options
 from swarm_cli.cmd_train import add_world_args, world_spec
 from swarm_cli.world_args import DEFAULT_POSE_NOISE, parse_pose_noise
@@ -108,7 +109,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--report-delay-ms", type=float, default=0.0, metavar="MS",
                    help="the others' track reports reach each robot this late (whole frames "
                         "of 100 ms; default 0: by its next frame)")
-    q.add_argument("--naming", choices=("replica", "rules"), default="replica",
+    q.add_argument("--naming", choices=NAMINGS, default=NAMINGS[0],
                    help="how the robots name workers fleet-wide: replica, a fleet tracker "
                         "every robot runs over all robots' reports (default); rules, the "
                         "naming rules over each robot's own tracks (ablation)")

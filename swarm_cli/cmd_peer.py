@@ -12,6 +12,7 @@ from typing import Any
 from peer.fleet.runtime import add_secure_arg
 from peer.zenoh_args import add_zenoh_args
 from swarm.detector_spec import SPEC_HELP
+from swarm.tracking.naming import NAMINGS
 from swarm_cli.errors import usage_error
 from swarm_cli.signals import stop_on_signals
 
@@ -58,7 +59,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "fleet ids the robots agree on (default); frame: trust the frame's "
                         "track ids (a sim run with --ids oracle, or a detector that "
                         "re-identifies)")
-    p.add_argument("--naming", choices=("replica", "rules"), default="replica",
+    p.add_argument("--naming", choices=NAMINGS, default=NAMINGS[0],
                    help="with --identity track, how the workers get fleet ids: replica, a "
                         "fleet tracker every robot runs over all robots' reports (default); "
                         "rules, the naming rules over this robot's own tracks (ablation). "

@@ -14,18 +14,30 @@
 Nothing here imports Zenoh; the peer and the offline evaluation drive the same classes.
 """
 
-from swarm.tracking.fleet import FleetConfig, FleetIds, TrackReport
-from swarm.tracking.identify import RobotIdentity
-from swarm.tracking.measure import PersonMeasurement, measure_persons
-from swarm.tracking.tracker import PersonTracker, TrackerConfig
+from __future__ import annotations
 
-__all__ = [
-    "FleetConfig",
-    "FleetIds",
-    "PersonMeasurement",
-    "PersonTracker",
-    "RobotIdentity",
-    "TrackReport",
-    "TrackerConfig",
-    "measure_persons",
-]
+import importlib
+from typing import Any
+
+# Loaded on first use (PEP 562): the assignment loads SciPy, and the command line imports
+# swarm.tracking.naming to list its choices without paying for that.
+_WHERE = {
+    "FleetConfig": "swarm.tracking.fleet",
+    "FleetIds": "swarm.tracking.fleet",
+    "TrackReport": "swarm.tracking.fleet",
+    "RobotIdentity": "swarm.tracking.identify",
+    "PersonMeasurement": "swarm.tracking.measure",
+    "measure_persons": "swarm.tracking.measure",
+    "PersonTracker": "swarm.tracking.tracker",
+    "TrackerConfig": "swarm.tracking.tracker",
+}
+__all__ = sorted(_WHERE)
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(_WHERE[name]), name)
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_WHERE))

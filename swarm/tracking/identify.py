@@ -19,6 +19,7 @@ import numpy as np
 from swarm.observation import FrameObservation
 from swarm.tracking.fleet import FleetConfig, FleetIds, TrackReport
 from swarm.tracking.measure import measure_persons
+from swarm.tracking.naming import NAMINGS
 from swarm.tracking.replica import FleetReplica, ReplicaConfig
 from swarm.tracking.tracker import PersonTracker, TrackerConfig
 
@@ -33,12 +34,6 @@ class IdentifiedFrame:
     reports: list[TrackReport]
     renames: dict[int, int]
     rows: dict[int, int]
-
-
-# How a robot names its tracks fleet-wide: "replica", a fleet tracker every robot replicates
-# (swarm.tracking.replica), or "rules", the naming rules over each robot's own tracks
-# (swarm.tracking.fleet), kept for ablation. Every robot of a fleet must use the same.
-NAMINGS = ("replica", "rules")
 
 
 class RobotIdentity:

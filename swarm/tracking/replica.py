@@ -90,7 +90,7 @@ class ReplicaConfig:
     # long, and taken back by the one new track its worker could have walked to since.
     memory_s: float = 60.0
     walk_mps: float = 1.3
-    # Appearance gate of rule 1 (mean-RGB distance, as the trackers').
+    # Appearance gate (mean-RGB distance, as the trackers') of both assignments and rule 1.
     app_gate: float = 0.35
     # A late report's position is carried on by its velocity this long at most.
     extrapolate_s: float = 1.0
@@ -122,7 +122,7 @@ class ReplicaConfig:
 
     def tracker(self) -> TrackerConfig:
         return TrackerConfig(dt_s=self.dt_s, accel_density=self.accel_density,
-                             max_gap_s=self.max_gap_s)
+                             max_gap_s=self.max_gap_s, app_gate=self.app_gate)
 
 
 @dataclass

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarm.tracking.identify import NAMINGS
+from swarm.tracking.naming import NAMINGS
 from tests.swarm.tracking.scenes import BLUE, GREEN, GREY, RED, Robot, Worker, line, run_scene
 
 # Four robots at the hall's edges looking in, each with its own localisation error.
