@@ -1,7 +1,19 @@
 r"""A frame's person detections as floor points in the world frame, with an uncertainty.
 
 Each person box is placed on the floor by its bottom-centre pixel (:mod:`swarm.geometry`)
-through the robot's *reported* pose, which carries localisation error. The placement error is
+through the robot's *reported* pose, which carries localisation error. Where the detection's
+ankle keypoints are visible, their row is a second, sharper measurement of the range: an
+ankle at height :math:`h_a` above the floor images at :math:`v_a = c_y + f_y (h - h_a) / z`, so
+both rows measure the inverse range linearly,
+
+.. math::
+    \frac{1}{z} = \frac{v_b - c_y}{f_y h} = \frac{\bar v_a - c_y}{f_y (h - h_a)},
+
+and the two are combined by their inverse variances: the box's bottom edge jitters by
+``BOX_ROW_STD`` of the box height, each ankle by ``ANKLE_ROW_STD`` (the mean of two ankles
+by that over :math:`\sqrt 2`). Both ankles swing about the body's centre when walking, so their
+mean is where the worker stands; the box bottom is the lower foot's. This halves the range
+error from 4 to 12 m (docs/association.md, "Placement"). The placement error is
 elongated along the viewing ray: the range comes from the box's bottom row, the bearing from its
 column, and a pixel of the first moves a far worker much more than a pixel of the second. Both
 standard deviations grow linearly with range :math:`r`,
@@ -25,9 +37,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm.classes import ObjectClass
+from swarm.classes import KEYPOINTS, ObjectClass
 from swarm.geometry import MIN_FORWARD_M, NOMINAL_HEIGHT_M
-from swarm.observation import FrameObservation
+from swarm.observation import CameraModel, FrameObservation
 
 # Floor-placement error of a person box, along the viewing ray and across it. Along it the
 # range comes from the box's bottom row, a few pixels of which move a far worker by tens of
@@ -39,6 +51,17 @@ RANGE_SIGMA_PER_M = 0.025
 CROSS_SIGMA0_M = 0.06
 CROSS_SIGMA_PER_M = 0.005
 PERSON_HEIGHT_M = NOMINAL_HEIGHT_M[ObjectClass.HUMAN]
+# The range from the ankles (module docstring). Rows' noise as shares of the box height: the
+# simulator's geometric detector jitters each box edge by 3 % and each keypoint by 2 %
+# (sim_bridge/detector.py); a detector whose keypoints are no sharper than its boxes gains
+# less. An ankle counts where its confidence says it is seen (the simulator's visible points
+# score about 0.88, hidden ones about 0.18), at a nominal height above the floor (4 % of a
+# person's height).
+BOX_ROW_STD = 0.03
+ANKLE_ROW_STD = 0.02
+ANKLE_MIN_CONF = 0.5
+ANKLE_HEIGHT_M = 0.04 * PERSON_HEIGHT_M
+_ANKLES = (KEYPOINTS.index("left_ankle"), KEYPOINTS.index("right_ankle"))
 
 
 @dataclass(frozen=True)
@@ -69,11 +92,38 @@ def ray_covariance(range_m: float, ray_rad: float) -> np.ndarray:
                      [(sr * sr - sc * sc) * c * s, sr * sr * s * s + sc * sc * c * c]])
 
 
+def _ankle_row(kp: np.ndarray | None) -> tuple[float, int] | None:
+    """The mean image row of a detection's seen ankles and how many there are, if any."""
+    if kp is None:
+        return None
+    rows = [float(kp[j, 1]) for j in _ANKLES if kp[j, 2] >= ANKLE_MIN_CONF]
+    return (sum(rows) / len(rows), len(rows)) if rows else None
+
+
+def inverse_range(cam: CameraModel, box_dv_px: float, box_h_px: float,
+                  ankles: tuple[float, int] | None) -> float:
+    """1 / forward distance (1/m) of a person whose box bottom is ``box_dv_px`` below the
+    horizon, combined with its seen ankles' mean row (module docstring)."""
+    inv_box = box_dv_px / (cam.fy_px * cam.mount_height_m)
+    if ankles is None:
+        return inv_box
+    above = cam.mount_height_m - ANKLE_HEIGHT_M
+    dv = ankles[0] - cam.cy_px
+    if dv <= 0.0 or above <= 0.0:  # the ankles at or above the horizon: the box alone
+        return inv_box
+    inv_ankle = dv / (cam.fy_px * above)
+    # Inverse variances of the two: row noise over the slope of 1/z in the row.
+    w_box = (cam.fy_px * cam.mount_height_m / (BOX_ROW_STD * box_h_px)) ** 2
+    w_ankle = ankles[1] * (cam.fy_px * above / (ANKLE_ROW_STD * box_h_px)) ** 2
+    return (w_box * inv_box + w_ankle * inv_ankle) / (w_box + w_ankle)
+
+
 def measure_persons(obs: FrameObservation) -> list[PersonMeasurement]:
     """Every person detection of ``obs`` placed on the floor (row order).
 
-    The same flat-floor placement as :func:`swarm.geometry.floor_from_boxes`, in plain floats:
-    a frame has a handful of persons, and NumPy's per-call overhead would dominate.
+    The same flat-floor placement as :func:`swarm.geometry.floor_from_boxes`, in plain floats
+    (a frame has a handful of persons, and NumPy's per-call overhead would dominate), with the
+    ankles' row where they are seen.
     """
     rows = np.flatnonzero(obs.classes == ObjectClass.HUMAN).tolist()
     if not rows:
@@ -88,7 +138,8 @@ def measure_persons(obs: FrameObservation) -> list[PersonMeasurement]:
         x1, y1, x2, y2 = boxes[i]
         u, dv = 0.5 * (x1 + x2), y2 - cam.cy_px
         if dv > 0.0:  # the box bottom below the horizon: range from the floor contact
-            z = cam.fy_px * cam.mount_height_m / dv
+            ankles = _ankle_row(obs.keypoints.get(int(obs.tracks[r])))
+            z = 1.0 / inverse_range(cam, dv, max(y2 - y1, 1.0), ankles)
         else:  # at or above it: from the box height and a person's nominal height
             z = cam.fy_px * PERSON_HEIGHT_M / max(y2 - y1, 1.0)
         z = max(z, MIN_FORWARD_M)
