@@ -61,7 +61,7 @@ BOX_ROW_STD = 0.03
 ANKLE_ROW_STD = 0.02
 ANKLE_MIN_CONF = 0.5
 ANKLE_HEIGHT_M = 0.04 * PERSON_HEIGHT_M
-_ANKLES = (KEYPOINTS.index("left_ankle"), KEYPOINTS.index("right_ankle"))
+_ANKLES = slice(KEYPOINTS.index("left_ankle"), KEYPOINTS.index("right_ankle") + 1)
 
 
 @dataclass(frozen=True)
@@ -96,7 +96,7 @@ def _ankle_row(kp: np.ndarray | None) -> tuple[float, int] | None:
     """The mean image row of a detection's seen ankles and how many there are, if any."""
     if kp is None:
         return None
-    rows = [float(kp[j, 1]) for j in _ANKLES if kp[j, 2] >= ANKLE_MIN_CONF]
+    rows = [v for _, v, conf in kp[_ANKLES].tolist() if conf >= ANKLE_MIN_CONF]
     return (sum(rows) / len(rows), len(rows)) if rows else None
 
 
