@@ -53,6 +53,7 @@ from peer.perception import OwnVote, Perception
 from peer.prefilter import KeyFilter
 from peer.worker_ids import WorkerIds
 from swarm.consensus import SimpleVote, consensus
+from swarm.detector_spec import detector_kind
 from swarm.observation import FrameObservation
 
 log = logging.getLogger("peer.engine")
@@ -114,7 +115,8 @@ class Engine:
         self._ready_ms: dict[int, float] = {}  # frame publication -> own embeddings sent
         self._rx_ms: dict[int, float] = {}  # frame publication -> frame taken in
         # Tracker and fleet-wide worker ids (peer/worker_ids.py): frames in, fleet ids out.
-        self.identity = WorkerIds(cfg.robot, cfg.identity, cfg.naming)
+        self.identity = WorkerIds(cfg.robot, cfg.identity, cfg.naming,
+                                  detector_kind(cfg.detector))
         self._rows: dict[int, dict[int, int]] = {}  # frame -> fleet id -> own detection row
 
     # -- inputs ------------------------------------------------------------------------------

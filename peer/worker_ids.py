@@ -20,7 +20,7 @@ from codec import SeenMsg
 from peer.config import IDENTITY_MODES
 from swarm.observation import FrameObservation
 from swarm.tracking import RobotIdentity, TrackReport, measure_persons
-from swarm.tracking.measure import ray_covariance
+from swarm.tracking.measure import PLACEMENTS, ray_covariance
 
 
 @dataclass
@@ -66,12 +66,19 @@ def reports_of(msg: SeenMsg) -> list[TrackReport]:
 class WorkerIds:
     """One robot's identity step (see the module docstring)."""
 
-    def __init__(self, robot: str, mode: str = "track", naming: str = "replica") -> None:
+    def __init__(self, robot: str, mode: str = "track", naming: str = "replica",
+                 detector: str = "geometric") -> None:
         if mode not in IDENTITY_MODES:
             raise ValueError(f"identity must be one of {IDENTITY_MODES}, got {mode!r}")
+        if detector not in PLACEMENTS:
+            raise ValueError(f"detector kind must be one of {tuple(PLACEMENTS)}, got "
+                             f"{detector!r}")
         self.robot = robot
         self.mode = mode
-        self.ident = RobotIdentity(robot, naming=naming) if mode == "track" else None
+        # How this robot's detector kind places persons on the floor (its ankles or not).
+        self.placement = PLACEMENTS[detector]
+        self.ident = RobotIdentity(robot, naming=naming, placement=self.placement) \
+            if mode == "track" else None
 
     def reset(self) -> None:
         if self.ident is not None:
@@ -95,12 +102,13 @@ class WorkerIds:
                                                   idf.rows), idf.renames, idf.rows)
         # The frame's own ids: one report per distinct id, the more confident box of a pair.
         best: dict[int, int] = {}
-        for m in measure_persons(obs):
+        meas = measure_persons(obs, self.placement)
+        for m in meas:
             h = m.local
             if h >= 0 and (h not in best or obs.confs[m.row] > obs.confs[best[h]]):
                 best[h] = m.row
         reports = []
-        for m in measure_persons(obs):
+        for m in meas:
             if best.get(m.local) != m.row:
                 continue
             std = float(np.sqrt(np.linalg.eigvalsh(ray_covariance(m.range_m, 0.0))[-1]))

@@ -46,9 +46,11 @@ from sim_bridge.identity_ceiling import position_ceiling
 from sim_bridge.mot_score import MotEvents, mot_metrics
 from swarm.bundle import ModelBank
 from swarm.consensus import SimpleVote, consensus
+from swarm.detector_spec import detector_kind
 from swarm.runtime import RobotPerception
 from swarm.seeds import association_seeds
 from swarm.tracking import RobotIdentity
+from swarm.tracking.measure import PLACEMENTS
 from swarm.tracking.naming import NAMINGS
 
 log = logging.getLogger(__name__)
@@ -131,7 +133,9 @@ def run_episode(bank: ModelBank, spec: EpisodeSpec, seed: int, identify: bool,
     wf = world.reset(seed=seed)
     robots = list(world.robot_ids)
     R = len(robots)
-    ident = {r: RobotIdentity(r, naming=naming) for r in robots} if identify else {}
+    place = PLACEMENTS[detector_kind(spec.detector)]
+    ident = {r: RobotIdentity(r, naming=naming, placement=place) for r in robots} \
+        if identify else {}
     perc = {r: RobotPerception(bank, r) for r in robots}
     c = bank.config
     score = EpisodeScore()

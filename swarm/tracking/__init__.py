@@ -27,6 +27,8 @@ _WHERE = {
     "TrackReport": "swarm.tracking.fleet",
     "RobotIdentity": "swarm.tracking.identify",
     "PersonMeasurement": "swarm.tracking.measure",
+    "PLACEMENTS": "swarm.tracking.measure",
+    "Placement": "swarm.tracking.measure",
     "measure_persons": "swarm.tracking.measure",
     "PersonTracker": "swarm.tracking.tracker",
     "TrackerConfig": "swarm.tracking.tracker",

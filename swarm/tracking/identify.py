@@ -18,7 +18,7 @@ import numpy as np
 
 from swarm.observation import FrameObservation
 from swarm.tracking.fleet import FleetConfig, FleetIds, TrackReport
-from swarm.tracking.measure import measure_persons
+from swarm.tracking.measure import PLACEMENTS, Placement, measure_persons
 from swarm.tracking.naming import NAMINGS
 from swarm.tracking.replica import FleetReplica, ReplicaConfig
 from swarm.tracking.tracker import PersonTracker, TrackerConfig
@@ -41,11 +41,13 @@ class RobotIdentity:
 
     def __init__(self, robot: str, tracker: TrackerConfig | None = None,
                  fleet: FleetConfig | ReplicaConfig | None = None,
-                 naming: str = "replica") -> None:
+                 naming: str = "replica", placement: Placement | None = None) -> None:
         if naming not in NAMINGS:
             raise ValueError(f"naming must be one of {NAMINGS}, got {naming!r}")
         self.robot = robot
         self.naming = naming
+        # How this robot's detector places persons on the floor (its kind's, PLACEMENTS).
+        self.placement = placement or PLACEMENTS["geometric"]
         self.tracker = PersonTracker(tracker)
         want = ReplicaConfig if naming == "replica" else FleetConfig
         if fleet is not None and not isinstance(fleet, want):
@@ -67,7 +69,7 @@ class RobotIdentity:
     def process(self, obs: FrameObservation) -> IdentifiedFrame:
         if obs.robot != self.robot:
             raise ValueError(f"frame of {obs.robot!r} given to {self.robot!r}")
-        meas = measure_persons(obs)
+        meas = measure_persons(obs, self.placement)
         matched = self.tracker.update(obs.frame, meas)
         ids, renames, reports = self.fleet.assign(obs.frame, matched, self.tracker.tracks)
         tracks = obs.tracks.copy()

@@ -10,13 +10,16 @@ both rows measure the inverse range linearly,
     \frac{1}{z} = \frac{v_b - c_y}{f_y h} = \frac{\bar v_a - c_y}{f_y (h - h_a)},
 
 and the two are combined by their inverse variances: the box's bottom edge jitters by
-``BOX_ROW_STD`` of the box height, each ankle by ``ANKLE_ROW_STD`` (the mean of two ankles
-by that over :math:`\sqrt 2`). Both ankles swing about the body's centre when walking, so their
-mean is where the worker stands; the box bottom is the lower foot's. This halves the range
-error from 4 to 12 m (docs/association.md, "Placement"). The placement error is
-elongated along the viewing ray: the range comes from the box's bottom row, the bearing from its
-column, and a pixel of the first moves a far worker much more than a pixel of the second. Both
-standard deviations grow linearly with range :math:`r`,
+:attr:`Placement.box_row_std` of the box height, each ankle by
+:attr:`Placement.ankle_row_std` (the mean of two ankles by that over :math:`\sqrt 2`).
+Both ankles swing about the body's centre when walking, so their mean is where the worker
+stands; the box bottom is the lower foot's. With the geometric detector this halves the range
+error from 4 to 12 m (docs/association.md, "Placement"); each detector kind has its
+:data:`PLACEMENTS` entry.
+
+The placement error is elongated along the viewing ray: the range comes from the rows, the
+bearing from the box's column, and a pixel of the first moves a far worker much more than a
+pixel of the second. Both standard deviations grow linearly with range :math:`r`,
 
 .. math::
     \sigma_\parallel(r) = a_\parallel + b_\parallel r, \qquad
@@ -45,21 +48,47 @@ from swarm.observation import CameraModel, FrameObservation
 # range comes from the box's bottom row, a few pixels of which move a far worker by tens of
 # centimetres (and a box cut by the image's bottom edge falls back to its height); across it
 # only the column counts. Measured on the simulator's geometric detector without pose noise
-# (docs/association.md): range error std 0.21-0.47 m, cross-range 0.06-0.10 m from 0 to 16 m.
+# (docs/association.md): range error std 0.21-0.47 m, cross-range 0.06-0.10 m from 0 to 16 m,
+# with the box alone; kept where the ankles sharpen the range (tighter, it lowered IDF1).
 RANGE_SIGMA0_M = 0.22
 RANGE_SIGMA_PER_M = 0.025
 CROSS_SIGMA0_M = 0.06
 CROSS_SIGMA_PER_M = 0.005
 PERSON_HEIGHT_M = NOMINAL_HEIGHT_M[ObjectClass.HUMAN]
-# The range from the ankles (module docstring). Rows' noise as shares of the box height: the
-# simulator's geometric detector jitters each box edge by 3 % and each keypoint by 2 %
-# (sim_bridge/detector.py); a detector whose keypoints are no sharper than its boxes gains
-# less. An ankle counts where its confidence says it is seen (the simulator's visible points
-# score about 0.88, hidden ones about 0.18), at a nominal height above the floor (4 % of a
-# person's height).
-BOX_ROW_STD = 0.03
-ANKLE_ROW_STD = 0.02
-ANKLE_MIN_CONF = 0.5
+
+
+@dataclass(frozen=True)
+class Placement:
+    """How a detector's rows place a person (module docstring): the noise of the box's bottom
+    edge and of one ankle keypoint's row, as shares of the box height."""
+
+    # The simulator's geometric detector jitters each box edge by 3 % of the box height and
+    # each keypoint by 2 % (sim_bridge/detector.py): the ankles halve the range error there.
+    box_row_std: float = 0.03
+    # None: the box alone, for a detector without keypoints or whose ankles are no sharper
+    # than its boxes (the pixel detector's small pose CNN beyond 4 m, docs/association.md).
+    ankle_row_std: float | None = 0.02
+    # An ankle counts where its confidence says it is seen: the simulator's visible points
+    # score about 0.88, hidden ones about 0.18.
+    ankle_min_conf: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not self.box_row_std > 0:
+            raise ValueError(f"box_row_std must be positive, got {self.box_row_std}")
+        if self.ankle_row_std is not None and not self.ankle_row_std > 0:
+            raise ValueError(f"ankle_row_std must be positive or None, got {self.ankle_row_std}")
+        if not 0 <= self.ankle_min_conf <= 1:
+            raise ValueError(f"ankle_min_conf must be within 0..1, got {self.ankle_min_conf}")
+
+
+# Each detector kind's placement (swarm.detector_spec.DETECTOR_KINDS). A user's ONNX export
+# is placed by its boxes until its keypoints are measured.
+PLACEMENTS: dict[str, Placement] = {
+    "geometric": Placement(),
+    "pixels": Placement(ankle_row_std=None),
+    "onnx": Placement(ankle_row_std=None),
+}
+# An ankle's nominal height above the floor: 4 % of a person's height.
 ANKLE_HEIGHT_M = 0.04 * PERSON_HEIGHT_M
 _ANKLES = slice(KEYPOINTS.index("left_ankle"), KEYPOINTS.index("right_ankle") + 1)
 
@@ -92,20 +121,21 @@ def ray_covariance(range_m: float, ray_rad: float) -> np.ndarray:
                      [(sr * sr - sc * sc) * c * s, sr * sr * s * s + sc * sc * c * c]])
 
 
-def _ankle_row(kp: np.ndarray | None) -> tuple[float, int] | None:
+def _ankle_row(kp: np.ndarray | None, min_conf: float) -> tuple[float, int] | None:
     """The mean image row of a detection's seen ankles and how many there are, if any."""
     if kp is None:
         return None
-    rows = [v for _, v, conf in kp[_ANKLES].tolist() if conf >= ANKLE_MIN_CONF]
+    rows = [v for _, v, conf in kp[_ANKLES].tolist() if conf >= min_conf]
     return (sum(rows) / len(rows), len(rows)) if rows else None
 
 
 def inverse_range(cam: CameraModel, box_dv_px: float, box_h_px: float,
-                  ankles: tuple[float, int] | None) -> float:
+                  ankles: tuple[float, int] | None, placement: Placement = PLACEMENTS["geometric"]
+                  ) -> float:
     """1 / forward distance (1/m) of a person whose box bottom is ``box_dv_px`` below the
     horizon, combined with its seen ankles' mean row (module docstring)."""
     inv_box = box_dv_px / (cam.fy_px * cam.mount_height_m)
-    if ankles is None:
+    if ankles is None or placement.ankle_row_std is None:
         return inv_box
     above = cam.mount_height_m - ANKLE_HEIGHT_M
     dv = ankles[0] - cam.cy_px
@@ -113,17 +143,18 @@ def inverse_range(cam: CameraModel, box_dv_px: float, box_h_px: float,
         return inv_box
     inv_ankle = dv / (cam.fy_px * above)
     # Inverse variances of the two: row noise over the slope of 1/z in the row.
-    w_box = (cam.fy_px * cam.mount_height_m / (BOX_ROW_STD * box_h_px)) ** 2
-    w_ankle = ankles[1] * (cam.fy_px * above / (ANKLE_ROW_STD * box_h_px)) ** 2
+    w_box = (cam.fy_px * cam.mount_height_m / (placement.box_row_std * box_h_px)) ** 2
+    w_ankle = ankles[1] * (cam.fy_px * above / (placement.ankle_row_std * box_h_px)) ** 2
     return (w_box * inv_box + w_ankle * inv_ankle) / (w_box + w_ankle)
 
 
-def measure_persons(obs: FrameObservation) -> list[PersonMeasurement]:
+def measure_persons(obs: FrameObservation, placement: Placement = PLACEMENTS["geometric"]
+                    ) -> list[PersonMeasurement]:
     """Every person detection of ``obs`` placed on the floor (row order).
 
     The same flat-floor placement as :func:`swarm.geometry.floor_from_boxes`, in plain floats
     (a frame has a handful of persons, and NumPy's per-call overhead would dominate), with the
-    ankles' row where they are seen.
+    ankles' row where they are seen and ``placement`` trusts them.
     """
     rows = np.flatnonzero(obs.classes == ObjectClass.HUMAN).tolist()
     if not rows:
@@ -138,8 +169,9 @@ def measure_persons(obs: FrameObservation) -> list[PersonMeasurement]:
         x1, y1, x2, y2 = boxes[i]
         u, dv = 0.5 * (x1 + x2), y2 - cam.cy_px
         if dv > 0.0:  # the box bottom below the horizon: range from the floor contact
-            ankles = _ankle_row(obs.keypoints.get(int(obs.tracks[r])))
-            z = 1.0 / inverse_range(cam, dv, max(y2 - y1, 1.0), ankles)
+            ankles = None if placement.ankle_row_std is None else \
+                _ankle_row(obs.keypoints.get(int(obs.tracks[r])), placement.ankle_min_conf)
+            z = 1.0 / inverse_range(cam, dv, max(y2 - y1, 1.0), ankles, placement)
         else:  # at or above it: from the box height and a person's nominal height
             z = cam.fy_px * PERSON_HEIGHT_M / max(y2 - y1, 1.0)
         z = max(z, MIN_FORWARD_M)

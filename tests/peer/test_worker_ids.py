@@ -71,6 +71,19 @@ def test_unknown_identity_mode_or_naming_is_refused():
     with pytest.raises(ValueError, match="--naming"):
         PeerConfig(robot="r1", naming="oracle")
     assert WorkerIds("r1", "track", "rules").stats()["naming"] == "rules"
+    with pytest.raises(ValueError, match="detector kind"):
+        WorkerIds("r1", "track", "replica", "onnx:model.onnx")
+
+
+def test_the_detector_kind_picks_the_placement_in_both_identity_modes():
+    from swarm.tracking.measure import PLACEMENTS
+
+    for mode in ("track", "frame"):
+        for kind in ("geometric", "pixels"):
+            ids = WorkerIds("r1", mode, "replica", kind)
+            assert ids.placement is PLACEMENTS[kind]
+            if ids.ident is not None:
+                assert ids.ident.placement is PLACEMENTS[kind]
 
 
 def test_stats_count_what_the_rules_did():

@@ -6,15 +6,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from swarm.detector_spec import DETECTOR_KINDS
+from swarm.tracking import RobotIdentity
 from swarm.tracking.measure import (
     ANKLE_HEIGHT_M,
-    ANKLE_MIN_CONF,
-    ANKLE_ROW_STD,
-    BOX_ROW_STD,
+    PLACEMENTS,
+    Placement,
     inverse_range,
     measure_persons,
 )
 from tests.swarm.tracking.scenes import CAM, RED, Robot, Worker, observe
+
+GEOMETRIC = PLACEMENTS["geometric"]
 
 FWD_M = 6.0  # the worker's true forward distance
 BOX_H_PX = CAM.fy_px * 1.75 / FWD_M
@@ -40,8 +43,8 @@ def frame(box_shift_px: float = 0.0, ankles: tuple[float, float] | None = None,
     return obs
 
 
-def forward_of(obs) -> float:
-    (m,) = measure_persons(obs)
+def forward_of(obs, placement: Placement = GEOMETRIC) -> float:
+    (m,) = measure_persons(obs, placement)
     return float(m.xy[0])
 
 
@@ -61,9 +64,9 @@ def test_seen_ankles_pull_a_wrong_box_bottom_back_by_their_inverse_variances():
     # By hand: each row measures 1/z with a variance of (row std / (f_y * height above))^2.
     h = CAM.mount_height_m
     inv_box, var_box = (BOX_DV_PX + shift) / (CAM.fy_px * h), \
-        (BOX_ROW_STD * BOX_H_PX / (CAM.fy_px * h)) ** 2
+        (GEOMETRIC.box_row_std * BOX_H_PX / (CAM.fy_px * h)) ** 2
     inv_ank, var_ank = 1.0 / FWD_M, \
-        (ANKLE_ROW_STD * BOX_H_PX / (CAM.fy_px * (h - ANKLE_HEIGHT_M))) ** 2 / 2
+        (GEOMETRIC.ankle_row_std * BOX_H_PX / (CAM.fy_px * (h - ANKLE_HEIGHT_M))) ** 2 / 2
     want = 1.0 / ((inv_box / var_box + inv_ank / var_ank) / (1 / var_box + 1 / var_ank))
     assert got == pytest.approx(want, rel=1e-5)
     box_alone = forward_of(frame(box_shift_px=shift))
@@ -74,7 +77,7 @@ def test_one_seen_ankle_weighs_half_as_much_as_two():
     shift = 4.0
     two = forward_of(frame(box_shift_px=shift, ankles=(ANKLE_DV_PX, ANKLE_DV_PX)))
     one = forward_of(frame(box_shift_px=shift, ankles=(ANKLE_DV_PX, ANKLE_DV_PX),
-                           conf=(0.9, ANKLE_MIN_CONF - 0.1)))
+                           conf=(0.9, GEOMETRIC.ankle_min_conf - 0.1)))
     box_alone = forward_of(frame(box_shift_px=shift))
     assert abs(two - FWD_M) < abs(one - FWD_M) < abs(box_alone - FWD_M)
 
@@ -92,3 +95,29 @@ def test_ankles_that_cannot_be_trusted_leave_the_box_alone(ankles, conf):
 def test_inverse_range_without_ankles_is_the_flat_floor_formula():
     assert inverse_range(CAM, 20.0, 50.0, None) == pytest.approx(
         20.0 / (CAM.fy_px * CAM.mount_height_m))
+
+
+def test_a_placement_without_ankles_uses_the_box_alone_and_the_identity_takes_it():
+    obs = frame(box_shift_px=4.0, ankles=(ANKLE_DV_PX, ANKLE_DV_PX))
+    box_only = Placement(ankle_row_std=None)
+    assert forward_of(obs, box_only) == pytest.approx(forward_of(frame(box_shift_px=4.0)))
+    assert forward_of(obs, box_only) != pytest.approx(forward_of(obs))
+    for placement in (box_only, GEOMETRIC):
+        ident = RobotIdentity("r1", placement=placement)
+        (rep,) = ident.process(obs).reports
+        assert float(rep.xy[0]) == pytest.approx(forward_of(obs, placement), abs=1e-6)
+
+
+def test_every_detector_kind_has_a_placement_and_only_the_geometric_trusts_its_ankles():
+    assert set(PLACEMENTS) == set(DETECTOR_KINDS)
+    assert [k for k, p in PLACEMENTS.items() if p.ankle_row_std is not None] == ["geometric"]
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"box_row_std": 0.0}, "box_row_std"),
+    ({"ankle_row_std": -0.01}, "ankle_row_std"),
+    ({"ankle_min_conf": 1.5}, "ankle_min_conf"),
+])
+def test_a_placement_refuses_noise_that_is_not_positive(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        Placement(**kwargs)
