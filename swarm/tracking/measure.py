@@ -125,7 +125,8 @@ def _ankle_row(kp: np.ndarray | None, min_conf: float) -> tuple[float, int] | No
     """The mean image row of a detection's seen ankles and how many there are, if any."""
     if kp is None:
         return None
-    rows = [v for _, v, conf in kp[_ANKLES].tolist() if conf >= min_conf]
+    # Finite rows only: the wire's checks reject NaN, an in-process detector might not.
+    rows = [v for _, v, conf in kp[_ANKLES].tolist() if conf >= min_conf and math.isfinite(v)]
     return (sum(rows) / len(rows), len(rows)) if rows else None
 
 

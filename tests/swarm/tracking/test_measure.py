@@ -85,6 +85,7 @@ def test_one_seen_ankle_weighs_half_as_much_as_two():
 @pytest.mark.parametrize("ankles, conf", [
     ((30.0, 30.0), (0.18, 0.2)),      # hidden ankles (low confidence) are not used
     ((-5.0, -8.0), (0.9, 0.9)),       # ankles above the horizon are not a floor contact
+    ((float("nan"), float("inf")), (0.9, 0.9)),  # rows that are not numbers
 ])
 def test_ankles_that_cannot_be_trusted_leave_the_box_alone(ankles, conf):
     shift = 4.0
