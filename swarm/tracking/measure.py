@@ -93,6 +93,11 @@ ANKLE_HEIGHT_M = 0.04 * PERSON_HEIGHT_M
 _ANKLES = slice(KEYPOINTS.index("left_ankle"), KEYPOINTS.index("right_ankle") + 1)
 
 
+# A position measurement in plain floats: x, y (m), its covariance's xx, xy, yy (m^2) and the
+# appearance (mean RGB). The trackers' assignment and correction read this form.
+Point = tuple[float, float, float, float, float, list[float]]
+
+
 @dataclass(frozen=True)
 class PersonMeasurement:
     """One person detection of one frame.
@@ -110,6 +115,12 @@ class PersonMeasurement:
     app: np.ndarray
     range_m: float
     conf: float
+
+    def point(self) -> Point:
+        """This measurement as a :data:`Point`."""
+        (rxx, rxy), (_, ryy) = self.cov.tolist()
+        x, y = self.xy.tolist()
+        return x, y, rxx, rxy, ryy, self.app.tolist()
 
 
 def ray_covariance(range_m: float, ray_rad: float) -> np.ndarray:

@@ -54,11 +54,10 @@ from typing import NamedTuple
 import numpy as np
 
 from swarm.tracking.fleet import MAX_PENDING, TrackReport, mint_id, shared_std
-from swarm.tracking.measure import PersonMeasurement
+from swarm.tracking.measure import PersonMeasurement, Point
 from swarm.tracking.tracker import (
     FORBIDDEN,
     PersonTracker,
-    Point,
     Track,
     TrackerConfig,
     assign,

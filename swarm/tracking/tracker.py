@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from swarm.tracking.measure import PersonMeasurement
+from swarm.tracking.measure import PersonMeasurement, Point
 
 # Gate on the squared Mahalanobis distance (2 degrees of freedom). A Gaussian's 99.9 % would be
 # 13.8, but floor placement has heavy tails (a worker's feet hidden behind a bench put the box
@@ -40,9 +40,6 @@ from swarm.tracking.measure import PersonMeasurement
 GATE_CHI2 = 30.0
 # Cost of a forbidden pair in the assignment matrix (never chosen while any finite one fits).
 FORBIDDEN = 1e6
-# A position measurement in plain floats: x, y (m), its covariance's xx, xy, yy (m^2) and the
-# appearance (mean RGB).
-Point = tuple[float, float, float, float, float, list[float]]
 
 
 @dataclass
@@ -190,8 +187,7 @@ class PersonTracker:
 
     def correct(self, frame: int, t: Track, m: PersonMeasurement) -> None:
         """Track ``t`` takes detection ``m`` at ``frame``."""
-        (rxx, rxy), (_, ryy) = m.cov.tolist()
-        self.correct_point(frame, t, (*m.xy.tolist(), rxx, rxy, ryy, m.app.tolist()))
+        self.correct_point(frame, t, m.point())
 
     def correct_point(self, frame: int, t: Track, z: Point) -> None:
         """:meth:`correct` with a measurement in plain floats (the fleet replica's fused
@@ -218,12 +214,7 @@ class PersonTracker:
                     tracks: Sequence[Track] | None = None) -> np.ndarray:
         """(tracks, detections) assignment cost, FORBIDDEN outside the gates; ``tracks``: this
         tracker's own unless given (the same gates and costs for another set of tracks)."""
-        points = []
-        for m in meas:
-            (rxx, rxy), (_, ryy) = m.cov.tolist()
-            x, y = m.xy.tolist()
-            points.append((x, y, rxx, rxy, ryy, m.app.tolist()))
-        return self.point_costs(points, tracks)
+        return self.point_costs([m.point() for m in meas], tracks)
 
     def point_costs(self, points: Sequence[Point], tracks: Sequence[Track] | None = None
                     ) -> np.ndarray:
